@@ -1,0 +1,3 @@
+from slungcli.cli import main
+
+main()

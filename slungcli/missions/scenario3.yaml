@@ -1,0 +1,46 @@
+# Paper Sec. V-C, scenario 3: transporting cargo along a cubic-spline path.
+name: scenario-3
+description: cargo transport along a spline path over a safety altitude (paper Sec. V-C)
+vehicle:                       # Table I (J in kg m^2, ERRATA)
+  quad_mass_kg: 1.0
+  load_mass_kg: 0.146
+  cable_length_m: 0.65
+  inertia_kgm2: [0.04352, 0.04352, 0.07072]
+  gravity_mps2: 9.81
+controller:
+  kp: [-1.75, -1.75, -4.0]
+  kd: [-1.5, -1.5, -3.0]
+  k_swing: -2.0
+  # ERRATA: alpha = 3 is unstable at hover for every k_Omega; alpha = 20 with k_Omega = 0.933
+  # (damping ratio 0.5 of the attitude loop) is stable and flies this path.
+  alpha: 20.0
+  k_rate: 0.933
+  k_f: 1.0
+  delta: 0.001
+reference:
+  kind: path
+  start_m: [0.0, 0.0, 0.0]     # X_I
+  final_m: [15.0, -10.0, 3.0]  # X_f
+  safety_altitudes_m: [12.0]   # z_s
+  # ERRATA: the paper's printed x_i formula is wrong; its plane point X^p = 8.412 is the point
+  # (7, -14/3), 7/15 of the way.
+  safety_fractions: [0.4666666666666667]
+  # ERRATA: the paper's b = 2.528, c = -0.131 are the single quadratic through the three plane
+  # points, which is what not-a-knot end conditions give with three points.
+  spline: not-a-knot
+  timing:
+    profile: constant-speed    # horizontal distance = k t with k = 0.1 m/s
+    speed_mps: 0.1
+initial_state:
+  load_position_m: [0.0, -1.0, -2.0]
+  load_velocity_mps: [0.0, 0.0, 0.0]
+  cable_direction: [0.0, 0.0, -1.0]
+  cable_angular_velocity_radps: [0.0, 0.0, 0.0]
+  attitude: [1.0, 0.0, 0.0, 0.0]
+  body_rate_radps: [0.0, 0.0, 0.0]
+sim:
+  # duration_s is left out: the path (18.0278 m / 0.1 m/s = 180.28 s) plus 60 s of hover.
+  dt_s: 0.001
+  log_rate_hz: 100.0
+criteria:
+  tracking.final_m: {max: 0.01}

@@ -1,0 +1,74 @@
+"""The run record: what one closed-loop run produced, sampled at the log rate.
+
+This is the value that flows from the simulation to the log writer, and from the log reader to
+the analysis. Arrays are float64, one row per logged sample; vectors are (n, 3), the attitude
+quaternion is (n, 4) scalar first [q0, q1, q2, q3] (body to inertial), as everywhere in slung.
+Nothing here reads or writes files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+EVENT_LEVELS = ("debug", "info", "warning", "error", "fatal")
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something the user must see: a phase change, a waypoint arrival, a warning."""
+
+    time_s: float
+    level: str  # one of EVENT_LEVELS
+    message: str
+    name: str = "slung"  # what raised it: "phase", "waypoint", "slack", "tilt", "divergence", ...
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One run of `slung sim`, sampled at the log rate (time_s[0] = 0)."""
+
+    time_s: np.ndarray  # (n,)
+    # /load
+    load_position_m: np.ndarray  # (n, 3)
+    load_velocity_mps: np.ndarray  # (n, 3)
+    load_position_error_m: np.ndarray  # (n, 3) load minus reference
+    # /cable
+    cable_direction: np.ndarray  # (n, 3) unit vector r, quadrotor -> load
+    cable_angular_velocity_radps: np.ndarray  # (n, 3) w, perpendicular to r
+    swing_angle_deg: np.ndarray  # (n,) angle between r and -e3
+    tension_n: np.ndarray  # (n,) positive when taut
+    # /quad
+    quad_position_m: np.ndarray  # (n, 3)
+    quad_velocity_mps: np.ndarray  # (n, 3)
+    quad_orientation: np.ndarray  # (n, 4) scalar first
+    body_rate_radps: np.ndarray  # (n, 3)
+    tilt_deg: np.ndarray  # (n,) angle between body z and inertial z
+    # /control
+    force_n: np.ndarray  # (n, 3) commanded f^n
+    saturated_force_n: np.ndarray  # (n, 3) f_sat, eq. (14) corrected
+    thrust_n: np.ndarray  # (n,)
+    torque_nm: np.ndarray  # (n, 3)
+    # /reference
+    reference_position_m: np.ndarray  # (n, 3)
+    reference_velocity_mps: np.ndarray  # (n, 3)
+    reference_acceleration_mps2: np.ndarray  # (n, 3)
+    phase_index: np.ndarray  # (n,) int, index into phase_names
+    phase_names: tuple[str, ...]  # e.g. ("tracking", "hover") or ("waypoint 1", "waypoint 2", ...)
+    # everything else
+    events: tuple[Event, ...] = ()
+    metadata: dict[str, str] = field(default_factory=dict)  # the `slung.run` metadata record
+    mission_yaml: str = ""  # the mission file as given
+    mission_json: str = ""  # the resolved mission, as JSON
+    # geometry for the 3D scene
+    cable_length_m: float = 1.0
+    reference_path_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # polyline
+    waypoints_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # or safety points
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.time_s.shape[0])
+
+    def phase(self, i: int) -> str:
+        return self.phase_names[int(self.phase_index[i])]
