@@ -59,6 +59,9 @@ def write_atomic(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a log is an ordinary file
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -154,6 +157,193 @@ def plan(
         write_atomic(plot, plan_figure_png(m, summary))
         if not as_json:
             stderr(f"wrote {plot}")
+
+
+# ---------------------------------------------------------------------------------------------
+# slung sim
+
+
+def _mission_from_log(path: Path) -> tuple[Mission, str]:
+    """The resolved mission and the YAML text stored in a log written by `slung sim`."""
+    from slungcli.mission import MissionError, mission_from_dict
+    from slungcli.runlog import LogError, read_attachment
+
+    try:
+        with path.open("rb") as handle:
+            resolved = read_attachment(handle, "mission.json").decode()
+            handle.seek(0)
+            text = read_attachment(handle, "mission.yaml").decode()
+    except LogError as exc:
+        fail(f"{path}: {exc}")
+    except OSError as exc:
+        fail(f"{path}: cannot read: {exc.strerror}")
+    try:
+        return mission_from_dict(json.loads(resolved), f"{path} (stored mission)"), text
+    except (MissionError, ValueError) as exc:
+        fail(str(exc))
+
+
+@app.command()
+def sim(
+    mission: Annotated[Path | None, typer.Argument(
+        help="Mission YAML file, or a log (.mcap) whose stored mission is run again.",
+        show_default=False)] = None,
+    scenario: ScenarioOpt = None,
+    output: Annotated[Path | None, typer.Option(
+        "--output", "-o", help="Log file to write (.mcap). Default: <mission name>.mcap here.",
+        show_default=False)] = None,
+    duration: Annotated[float | None, typer.Option(
+        help="Simulated time, s (overrides sim.duration_s).", show_default=False)] = None,
+    dt: Annotated[float | None, typer.Option(
+        help="Integration step, s (overrides sim.dt_s).", show_default=False)] = None,
+    integrator: Annotated[str | None, typer.Option(
+        help="rk4 (fixed step, controller held per step) or dop853 (adaptive reference).",
+        show_default=False)] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar and no summary; "
+                                        "warnings still go to stderr.")] = False,
+) -> None:
+    """Fly a mission in closed loop and write the MCAP log (opens in Foxglove / Lichtblick).
+
+    Exit 0 when the run completes, 1 when it diverges (the log is kept up to that point and
+    marked diverged), 2 for bad input.
+    """
+    import time
+
+    wall_start = time.perf_counter()
+    if mission is not None and mission.suffix.lower() == ".mcap" and scenario is None:
+        m, text = _mission_from_log(mission)
+    else:
+        m = load_mission(mission, scenario)
+        text = Path(m.source).read_text(encoding="utf-8")
+    from slungcli.mission import MissionError, mission_from_dict
+
+    overrides = {"duration_s": duration, "dt_s": dt, "integrator": integrator}
+    if any(v is not None for v in overrides.values()):
+        data = m.to_dict()
+        data["sim"].update({k: v for k, v in overrides.items() if v is not None})
+        flag = {"duration_s": "--duration", "dt_s": "--dt", "integrator": "--integrator"}
+        try:
+            m = mission_from_dict(data, m.source)
+        except MissionError as exc:
+            key = exc.key.removeprefix("sim.")
+            if key in flag:
+                fail(f"{flag[key]}: {exc.message}")
+            fail(str(exc))
+    out = output if output is not None else Path(f"{m.name}.mcap")
+    if out.suffix.lower() != ".mcap":
+        fail(f"{out}: the log must be an .mcap file")
+    if mission is not None and mission.exists() and out.resolve() == mission.resolve():
+        fail(f"{out}: would overwrite the log being re-run; give another --output")
+    from slungcli.simulate import log_stride
+
+    try:
+        log_stride(m)
+    except MissionError as exc:
+        fail(str(exc))
+    from slungcli import runlog, simulate, stability
+
+    report = stability.check_hover(m)
+    pre_warnings = []
+    if not report.stable:
+        pre_warnings.append(
+            f"the closed loop is unstable at hover (largest eigenvalue real part "
+            f"{report.max_real_part:+.3g} 1/s): run `slung check` for the modes")
+    show_progress = not quiet and sys.stderr.isatty()
+    if show_progress:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        bar = Progress(TextColumn(f"[bold]{m.name}"), BarColumn(), TextColumn(
+            "{task.percentage:>5.1f}%"), TimeRemainingColumn(), transient=True)
+        with bar:
+            task = bar.add_task("sim", total=1.0)
+            result = simulate.simulate(m, progress=lambda f: bar.update(task, completed=f),
+                                       mission_yaml=text)
+    else:
+        result = simulate.simulate(m, mission_yaml=text)
+    record = result.record
+    if pre_warnings:
+        from dataclasses import replace as dc_replace
+
+        from slungcli.record import Event
+
+        record = dc_replace(record, events=(Event(0.0, "warning", pre_warnings[0], "stability"),
+                                            *record.events))
+    data = runlog.encode_run(record)
+    write_atomic(out, data)
+    for warning in (*pre_warnings, *result.warnings):
+        stderr(f"warning: {warning}")
+    wall = time.perf_counter() - wall_start
+    if not quiet:
+        size = len(data)
+        size_text = f"{size / 1e6:.2f} MB" if size >= 1e5 else f"{size / 1e3:.1f} kB"
+        n_warn = len(pre_warnings) + len(result.warnings)
+        stderr(f"{m.name}: simulated {result.simulated_s:.2f} s in {wall:.2f} s wall "
+               f"({result.simulated_s / max(wall, 1e-9):.0f}x real time, {m.sim.integrator}, "
+               f"dt {m.sim.dt_s:g} s), wrote {out} ({size_text}), "
+               f"{n_warn} warning{'s' if n_warn != 1 else ''}")
+    if result.status != "ok":
+        stderr(f"slung: {m.name}: {result.divergence} (log marked diverged: {out})")
+        raise typer.Exit(EXIT_FAILED)
+
+
+# ---------------------------------------------------------------------------------------------
+# slung check
+
+
+@app.command()
+def check(
+    mission: MissionArg = None,
+    scenario: ScenarioOpt = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+) -> None:
+    """Linearise the closed loop at hover about the final point: eigenvalues, swing mode, verdict.
+
+    Exit 0 when every mode is stable, 1 when any is not.
+    """
+    m = load_mission(mission, scenario)
+    from slungcli import stability
+
+    report = stability.check_hover(m)
+    verdict = "STABLE" if report.stable else "UNSTABLE"
+    swing = report.swing_mode
+    if as_json:
+        doc = {
+            "mission": m.name, "stable": report.stable,
+            "hover_point_m": report.hover_point_m.tolist(),
+            "max_real_part_per_s": report.max_real_part,
+            "eigenvalues": [[v.real, v.imag] for v in report.eigenvalues],
+            "swing_mode": {"eigenvalue": [swing.eigenvalue.real, swing.eigenvalue.imag],
+                           "frequency_radps": swing.frequency_radps,
+                           "damping_ratio": swing.damping_ratio},
+        }
+        print(json.dumps(doc, indent=2, allow_nan=False))
+    else:
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table(title=f"slung check: {m.name}, hover at "
+                      f"({', '.join(f'{c:g}' for c in report.hover_point_m)}) m "
+                      f"(alpha {m.controller.alpha:g}, k_rate {m.controller.k_rate:.4g})",
+                      title_justify="left")
+        for col in ("eigenvalue [1/s]", "|lambda| [rad/s]", "damping ratio", "swing share"):
+            table.add_column(col, justify="right")
+        for mode in report.modes:
+            if mode.eigenvalue.imag < -1e-9:
+                continue  # one of each conjugate pair
+            lam = mode.eigenvalue
+            text = f"{lam.real:+.4f}" + (f" ± {lam.imag:.4f}j" if lam.imag > 1e-9 else "")
+            style = "red" if lam.real >= -stability.STABLE_MARGIN else None
+            table.add_row(text, f"{mode.frequency_radps:.4f}", f"{mode.damping_ratio:.3f}",
+                          f"{mode.swing_share:.2f}", style=style)
+        console = Console()
+        console.print(table)
+        console.print(f"swing mode: {swing.frequency_radps:.3f} rad/s, damping ratio "
+                      f"{swing.damping_ratio:.3f} (pendulum sqrt(g/l) = "
+                      f"{(m.vehicle.gravity_mps2 / m.vehicle.cable_length_m) ** 0.5:.3f} rad/s)")
+        console.print(f"verdict: [bold]{verdict}[/bold] (largest real part "
+                      f"{report.max_real_part:+.4g} 1/s)")
+    if not report.stable:
+        raise typer.Exit(EXIT_FAILED)
 
 
 # ---------------------------------------------------------------------------------------------

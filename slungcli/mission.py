@@ -14,6 +14,7 @@ import difflib
 import hashlib
 import json
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -116,6 +117,7 @@ class SimSettings:
     log_rate_hz: float = 100.0
     integrator: str = "rk4"
     seed: int = 0
+    allow_load_above: bool = False
 
 
 @dataclass(frozen=True)
@@ -158,7 +160,7 @@ def _plain(value: Any) -> Any:
 
 @dataclass(frozen=True)
 class Key:
-    kind: str  # "number" | "vec3" | "quat" | "numbers" | "points" | "string" | "int" | "map"
+    kind: str  # number | vec3 | quat | numbers | points | string | int | bool | map
     doc: str
     required: bool = False
     default: Any = None
@@ -246,6 +248,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
                           "(adaptive reference)", default="rk4", choices=("rk4", "dop853")),
         "seed": Key("int", "random seed (reserved; runs are deterministic)", default=0,
                     rule="nonneg"),
+        "allow_load_above": Key("bool", "go on (with a warning) when the load rises above the "
+                                "quadrotor, instead of stopping the run as diverged",
+                                default=False),
     },
 }
 
@@ -291,8 +296,13 @@ def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode) 
     seen: dict[Any, Any] = {}
     for key_node, _ in node.value:
         key = loader.construct_object(key_node)
-        if key in seen:
-            mark = key_node.start_mark
+        mark = key_node.start_mark
+        try:
+            duplicate = key in seen
+        except TypeError:  # a list or mapping used as a key: no mission key is one
+            raise yaml.constructor.ConstructorError(
+                None, None, f"a key must be a plain name, not {_type_name(key)}", mark) from None
+        if duplicate:
             raise yaml.constructor.ConstructorError(
                 None, None,
                 f"duplicate key {key!r} (line {mark.line + 1}, column {mark.column + 1})", None)
@@ -302,6 +312,11 @@ def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode) 
 
 _UniqueKeyLoader.add_constructor(
     yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping)
+# YAML 1.1 (PyYAML) reads 1e-3 as a string because it has no dot; YAML 1.2 and users read a
+# number. Resolve exponent floats without a dot as floats too (the ones with a dot already are).
+_UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
 
 
 def load_mission_file(path: str | Path) -> Mission:
@@ -328,10 +343,13 @@ def load_mission_text(text: str, source: str = "<mission>") -> Mission:
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = exc.problem or exc.context or "invalid YAML"
+        problem = _one_line(exc.problem or exc.context or "invalid YAML")
         raise MissionError(source, "", f"{where}YAML syntax error: {problem}") from None
+    except yaml.reader.ReaderError as exc:  # e.g. NUL or other control bytes: not a text file
+        raise MissionError(source, "", f"not a text file (a mission is YAML): "
+                           f"{_one_line(exc.reason)} at character {exc.position}") from None
     except yaml.YAMLError as exc:
-        raise MissionError(source, "", f"YAML error: {exc}") from None
+        raise MissionError(source, "", f"YAML error: {_one_line(str(exc))}") from None
     if data is None:
         raise MissionError(source, "", "empty file (a mission needs at least name, vehicle, "
                            "controller and reference)")
@@ -339,6 +357,11 @@ def load_mission_text(text: str, source: str = "<mission>") -> Mission:
         raise MissionError(source, "", f"not a mission: the top level must be a mapping of keys, "
                            f"got {_type_name(data)}")
     return _Validator(source).mission(data)
+
+
+def _one_line(text: str) -> str:
+    """The message on one line: the CLI promises one line per error."""
+    return " ".join(str(text).split())
 
 
 def _type_name(value: Any) -> str:
@@ -402,6 +425,10 @@ class _Validator:
                 hint = f"; did you mean '{near[0]}'?" if near else ""
                 raise self.fail(path, f"'{raw}' is not allowed{hint} (one of: "
                                 f"{', '.join(key.choices)})")
+            return raw
+        if kind == "bool":
+            if not isinstance(raw, bool):
+                raise self.fail(path, f"must be true or false, got {_type_name(raw)}")
             return raw
         if kind == "int":
             if isinstance(raw, bool) or not isinstance(raw, int):
@@ -527,6 +554,17 @@ class _Validator:
             raise self.fail("reference.final_m", "must differ from reference.start_m")
         altitudes = ref["safety_altitudes_m"]
         fractions = ref["safety_fractions"]
+        if math.dist(start[:2], final[:2]) < 1e-9:
+            # vertical mission: s is the vertical distance through the points (planner), so each
+            # point must differ in altitude from the one before it
+            chain = (start[2], *altitudes, final[2])
+            for i in range(1, len(chain)):
+                if chain[i] == chain[i - 1]:
+                    key = ("reference.final_m" if i == len(chain) - 1
+                           else f"reference.safety_altitudes_m[{i - 1}]")
+                    raise self.fail(key, f"a vertical path (same x, y at start and final) needs "
+                                    f"each altitude to differ from the point before it, got "
+                                    f"{chain[i]:g} twice")
         if fractions is not None and len(fractions) != len(altitudes):
             raise self.fail("reference.safety_fractions", f"needs one fraction per safety "
                             f"altitude: {len(altitudes)}, got {len(fractions)}")

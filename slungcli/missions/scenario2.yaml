@@ -39,5 +39,9 @@ sim:
   duration_s: 60.0
   dt_s: 0.001
   log_rate_hz: 100.0
+  # The step to each next waypoint (22 m away) throws the load over the quadrotor twice, for about
+  # 0.3 s each time (r3 > 0; the cable stays taut). slung stops a run there by default; this
+  # scenario goes on, and the tool reports each interval as a warning.
+  allow_load_above: true
 criteria:
   tracking.final_m: {max: 0.1}

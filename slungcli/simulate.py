@@ -1,0 +1,510 @@
+"""The closed loop: references, the integrators, events, and the run record.
+
+RK4 (default): fixed step dt, the controller evaluated once per step from the state at the step's
+start and held over the step, as a digital controller would be; after each step |r| = |q| = 1 and
+w . r = 0 are restored. DOP853 (reference): scipy's adaptive Dormand-Prince 8(5,3) with tight
+tolerances and the controller evaluated continuously.
+
+The RK4 loop is one compiled kernel (`rk4_run`) run in chunks, so a progress bar can follow it and
+Ctrl-C is honoured between chunks.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from slungcli import __version__
+from slungcli._jit import jit
+from slungcli.control import N_CONTROL, control
+from slungcli.mission import (
+    HoverReference,
+    Mission,
+    MissionError,
+    WaypointsReference,
+)
+from slungcli.model import (
+    N_STATE,
+    cable_tension_n,
+    initial_state_vector,
+    normalise_constraints,
+    parameters,
+    plant_derivative,
+    quad_position,
+    quad_velocity,
+    swing_angle_deg,
+    tension_from_state,
+    tilt_deg,
+)
+from slungcli.record import Event, RunRecord
+
+MODE_TABLE, MODE_WAYPOINTS = 0, 1
+# kernel event codes
+EV_WAYPOINT, EV_SLACK_START, EV_SLACK_END, EV_INVERT_START, EV_INVERT_END = 1, 2, 3, 4, 5
+EV_ABOVE_START, EV_ABOVE_END = 6, 7
+# status codes
+ST_RUNNING, ST_NON_FINITE, ST_LOAD_ABOVE, ST_TOO_FAST = 0, 1, 2, 3
+DIVERGENCE_REASONS = {
+    ST_NON_FINITE: "the state became non-finite",
+    ST_LOAD_ABOVE: "the load rose above the quadrotor (r3 > 0), outside the model's range",
+    ST_TOO_FAST: "a speed exceeded 100 m/s, outside the model's range",
+}
+MAX_SPEED_MPS = 100.0
+MAX_EVENTS = 4096
+# carry: persistent loop state between chunks
+C_WAYPOINT, C_SLACK, C_INVERTED, C_LOGGED, C_EVENTS, C_STATUS, C_STEP, C_ABOVE = range(8)
+# tolerances vector: arrival distance (m), arrival speed (m/s), stop when the load is above (0/1)
+T_ARRIVAL, T_SPEED, T_STOP_ABOVE = range(3)
+
+
+@jit
+def rk4_step(x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, k1: np.ndarray,
+             k2: np.ndarray, k3: np.ndarray, k4: np.ndarray, xt: np.ndarray) -> None:
+    """One classical RK4 step of the plant with the control u held; x is updated in place."""
+    T, tx, ty, tz = u[6], u[7], u[8], u[9]
+    plant_derivative(x, T, tx, ty, tz, p, k1)
+    for j in range(N_STATE):
+        xt[j] = x[j] + 0.5 * dt * k1[j]
+    plant_derivative(xt, T, tx, ty, tz, p, k2)
+    for j in range(N_STATE):
+        xt[j] = x[j] + 0.5 * dt * k2[j]
+    plant_derivative(xt, T, tx, ty, tz, p, k3)
+    for j in range(N_STATE):
+        xt[j] = x[j] + dt * k3[j]
+    plant_derivative(xt, T, tx, ty, tz, p, k4)
+    for j in range(N_STATE):
+        x[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+    normalise_constraints(x)
+
+
+@jit
+def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: int,
+            n_steps: int, log_every: int, mode: int, ref_table: np.ndarray,
+            tolerances: np.ndarray, carry: np.ndarray, log_x: np.ndarray, log_u: np.ndarray,
+            log_ref: np.ndarray, log_phase: np.ndarray, log_tension: np.ndarray,
+            events: np.ndarray) -> None:
+    """Steps step_start..step_end-1 of the closed loop (and the final sample at n_steps).
+
+    mode MODE_TABLE: ref_table has one row per step (or a single row held throughout);
+    mode MODE_WAYPOINTS: ref_table rows are the waypoints, visited in order, moving on when the
+    load is within tolerances[0] m and slower than tolerances[1] m/s (ERRATA).
+    """
+    u = np.zeros(N_CONTROL)
+    ref = np.zeros(9)
+    k1, k2, k3, k4, xt = (np.zeros(N_STATE), np.zeros(N_STATE), np.zeros(N_STATE),
+                          np.zeros(N_STATE), np.zeros(N_STATE))
+    n_ref = ref_table.shape[0]
+    last = min(step_end, n_steps + 1)
+    for i in range(step_start, last):
+        if mode == MODE_WAYPOINTS:
+            k = carry[C_WAYPOINT]
+            target = min(k, n_ref - 1)
+            for j in range(3):
+                ref[j] = ref_table[target, j]
+                ref[3 + j] = 0.0
+                ref[6 + j] = 0.0
+            if k < n_ref:
+                dx, dy, dz = x[0] - ref[0], x[1] - ref[1], x[2] - ref[2]
+                speed = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
+                if (math.sqrt(dx * dx + dy * dy + dz * dz) < tolerances[T_ARRIVAL]
+                        and speed < tolerances[T_SPEED]):
+                    _event(events, carry, i, EV_WAYPOINT, k)
+                    carry[C_WAYPOINT] = k + 1
+                    target = min(k + 1, n_ref - 1)
+                    for j in range(3):
+                        ref[j] = ref_table[target, j]
+            phase = carry[C_WAYPOINT]
+        else:
+            row = i if n_ref > 1 else 0
+            for j in range(9):
+                ref[j] = ref_table[row, j]
+            phase = 0
+        control(x, ref, p, u)
+        tension = cable_tension_n(x, u[6], p)
+        slack = 1 if tension <= 0.0 else 0
+        if slack != carry[C_SLACK]:
+            _event(events, carry, i, EV_SLACK_START if slack else EV_SLACK_END, tension)
+            carry[C_SLACK] = slack
+        inverted = 1 if 1.0 - 2.0 * (x[13] * x[13] + x[14] * x[14]) < 0.0 else 0
+        if inverted != carry[C_INVERTED]:
+            _event(events, carry, i, EV_INVERT_START if inverted else EV_INVERT_END, 0.0)
+            carry[C_INVERTED] = inverted
+        above = 1 if x[8] > 0.0 else 0
+        if above != carry[C_ABOVE]:
+            _event(events, carry, i, EV_ABOVE_START if above else EV_ABOVE_END, 0.0)
+            carry[C_ABOVE] = above
+        if i % log_every == 0:
+            n = carry[C_LOGGED]
+            for j in range(N_STATE):
+                log_x[n, j] = x[j]
+            for j in range(N_CONTROL):
+                log_u[n, j] = u[j]
+            for j in range(9):
+                log_ref[n, j] = ref[j]
+            log_phase[n] = phase
+            log_tension[n] = tension
+            carry[C_LOGGED] = n + 1
+        carry[C_STEP] = i
+        if i == n_steps:
+            break
+        rk4_step(x, u, p, dt, k1, k2, k3, k4, xt)
+        status = _check_state(x, p, tolerances[T_STOP_ABOVE] != 0.0)
+        if status != ST_RUNNING:
+            carry[C_STATUS] = status
+            carry[C_STEP] = i + 1
+            break
+
+
+@jit
+def _event(events: np.ndarray, carry: np.ndarray, step: int, code: int, value: float) -> None:
+    n = carry[C_EVENTS]
+    if n < events.shape[0]:
+        events[n, 0], events[n, 1], events[n, 2] = step, code, value
+        carry[C_EVENTS] = n + 1
+
+
+@jit
+def _check_state(x: np.ndarray, p: np.ndarray, stop_on_load_above: bool) -> int:
+    for j in range(N_STATE):
+        if not math.isfinite(x[j]):
+            return ST_NON_FINITE
+    if stop_on_load_above and x[8] > 0.0:
+        return ST_LOAD_ABOVE
+    l = p[2]
+    vlx, vly, vlz = x[3], x[4], x[5]
+    if vlx * vlx + vly * vly + vlz * vlz > MAX_SPEED_MPS * MAX_SPEED_MPS:
+        return ST_TOO_FAST
+    # quadrotor velocity V_q = V_l - l (w x r)
+    rdx = x[10] * x[8] - x[11] * x[7]
+    rdy = x[11] * x[6] - x[9] * x[8]
+    rdz = x[9] * x[7] - x[10] * x[6]
+    vqx, vqy, vqz = vlx - l * rdx, vly - l * rdy, vlz - l * rdz
+    if vqx * vqx + vqy * vqy + vqz * vqz > MAX_SPEED_MPS * MAX_SPEED_MPS:
+        return ST_TOO_FAST
+    return ST_RUNNING
+
+
+# ---------------------------------------------------------------------------------------------
+# The run, in Python
+
+
+@dataclass(frozen=True)
+class SimResult:
+    record: RunRecord
+    status: str  # "ok" | "diverged"
+    warnings: tuple[str, ...]
+    divergence: str = ""
+    simulated_s: float = 0.0
+    waypoint_arrivals_s: tuple[float, ...] = ()
+    extra: dict = field(default_factory=dict)
+
+
+def log_stride(mission: Mission) -> int:
+    """Integration steps per logged sample; the log rate must divide the step rate."""
+    ratio = 1.0 / (mission.sim.dt_s * mission.sim.log_rate_hz)
+    stride = round(ratio)
+    if stride < 1 or abs(ratio - stride) > 1e-6 * ratio:
+        raise MissionError(mission.source, "sim.log_rate_hz",
+                           f"1 / (dt_s * log_rate_hz) must be a whole number of steps, got "
+                           f"{ratio:.6g} (dt {mission.sim.dt_s:g} s, "
+                           f"{mission.sim.log_rate_hz:g} Hz)")
+    return stride
+
+
+def n_steps_of(mission: Mission) -> int:
+    """Whole steps in the duration (a final part step is not taken)."""
+    return math.floor(mission.sim.duration_s / mission.sim.dt_s + 1e-9)
+
+
+def _reference_setup(mission: Mission, n_steps: int):
+    """The kernel's reference table, the phase names, the path (for the scene) and its end."""
+    ref = mission.reference
+    dt = mission.sim.dt_s
+    if isinstance(ref, HoverReference):
+        table = np.zeros((1, 9))
+        table[0, :3] = ref.position_m
+        return MODE_TABLE, table, ("hover",), table[:, :3].copy(), table[:, :3].copy(), None
+    if isinstance(ref, WaypointsReference):
+        table = np.zeros((len(ref.waypoints_m), 9))
+        table[:, :3] = ref.waypoints_m
+        names = (*tuple(f"waypoint {k + 1}" for k in range(len(ref.waypoints_m))), "hover")
+        path = np.vstack([np.asarray(mission.initial_state.load_position_m), table[:, :3]])
+        return MODE_WAYPOINTS, table, names, path, table[:, :3].copy(), None
+    from slungcli.planner import plan_path
+
+    traj = plan_path(ref, mission.vehicle)
+    t = np.arange(n_steps + 1) * dt
+    p, v, a = traj.evaluate(t)
+    table = np.ascontiguousarray(np.column_stack([p, v, a]))
+    n_path = max(2, min(400, int(traj.length_s_m * 10) + 2))
+    path_pts, _, _ = traj.geometry(np.linspace(0.0, traj.length_s_m, n_path))
+    marks = np.vstack([traj.start_m, traj.safety_points_m, traj.final_m])
+    return MODE_TABLE, table, ("tracking", "hover"), path_pts, marks, traj
+
+
+def simulate(mission: Mission, progress: Callable[[float], None] | None = None,
+             mission_yaml: str = "", chunk_steps: int = 20000) -> SimResult:
+    """Run the mission's closed loop with its integrator; `progress(fraction)` is called as it goes.
+
+    Deterministic: the same mission gives the same numbers, bit for bit.
+    """
+    sim = mission.sim
+    stride = log_stride(mission)
+    n_steps = n_steps_of(mission)
+    dt = sim.dt_s
+    p = parameters(mission.vehicle, mission.controller).vector
+    ini = mission.initial_state
+    x, w_along_r = initial_state_vector(ini.load_position_m, ini.load_velocity_mps,
+                                        ini.cable_direction, ini.cable_angular_velocity_radps,
+                                        ini.attitude, ini.body_rate_radps)
+    warnings: list[str] = []
+    events: list[Event] = []
+    if abs(w_along_r) > 1e-12:
+        w = x[9:12]
+        msg = (f"initial cable angular velocity had a component {w_along_r:.4g} rad/s along the "
+               f"cable, which has no physical meaning: projected out, w = "
+               f"[{w[0]:.4g}, {w[1]:.4g}, {w[2]:.4g}] rad/s")
+        warnings.append(msg)
+        events.append(Event(0.0, "warning", msg, "initial_state"))
+    mode, table, phase_names, path_pts, marks, traj = _reference_setup(mission, n_steps)
+    tolerances = np.zeros(3)
+    if isinstance(mission.reference, WaypointsReference):
+        tolerances[T_ARRIVAL] = mission.reference.arrival_tolerance_m
+        tolerances[T_SPEED] = mission.reference.speed_tolerance_mps
+    tolerances[T_STOP_ABOVE] = 0.0 if sim.allow_load_above else 1.0
+    n_log = n_steps // stride + 1
+    if sim.integrator == "dop853":
+        run = _run_dop853(mission, x, p, n_steps, stride, mode, table, tolerances, traj, progress)
+    else:
+        run = _run_rk4(x, p, dt, n_steps, stride, mode, table, tolerances, n_log, progress,
+                       chunk_steps)
+    log_x, log_u, log_ref, log_phase, log_tension, kernel_events, status_code, last_step = run
+    n = log_x.shape[0]
+    time_s = np.arange(n) * (stride * dt)
+    if traj is not None:
+        log_phase = (time_s >= traj.duration_s).astype(np.int64)
+    status = "ok" if status_code == ST_RUNNING else "diverged"
+    divergence = ""
+    simulated = last_step * dt
+    arrivals: list[float] = []
+    _kernel_events_to_messages(kernel_events, dt, simulated, phase_names, events, warnings,
+                               arrivals)
+    if traj is not None and traj.duration_s <= simulated:
+        events.append(Event(traj.duration_s, "info", f"path finished at t = "
+                            f"{traj.duration_s:.2f} s; hover at the final point", "phase"))
+    if status != "ok":
+        divergence = (f"diverged at t = {simulated:.3f} s: {DIVERGENCE_REASONS[status_code]}; "
+                      f"the log stops there")
+        warnings.append(divergence)
+        events.append(Event(simulated, "error", divergence, "divergence"))
+    events.sort(key=lambda e: e.time_s)
+    vehicle = mission.vehicle
+    l = vehicle.cable_length_m
+    metadata = {
+        "slung_version": __version__,
+        "mission_name": mission.name,
+        "mission_sha256": mission.digest(),
+        "integrator": sim.integrator,
+        "dt_s": repr(dt),
+        "log_rate_hz": repr(sim.log_rate_hz),
+        "duration_s": repr(sim.duration_s),
+        "simulated_s": repr(simulated),
+        "seed": str(sim.seed),
+        "status": status,
+        "reference_kind": mission.reference.kind,
+    }
+    record = RunRecord(
+        time_s=time_s,
+        load_position_m=log_x[:, 0:3], load_velocity_mps=log_x[:, 3:6],
+        load_position_error_m=log_x[:, 0:3] - log_ref[:, 0:3],
+        cable_direction=log_x[:, 6:9], cable_angular_velocity_radps=log_x[:, 9:12],
+        swing_angle_deg=swing_angle_deg(log_x[:, 6:9]), tension_n=log_tension,
+        quad_position_m=quad_position(log_x, l), quad_velocity_mps=quad_velocity(log_x, l),
+        quad_orientation=log_x[:, 12:16], body_rate_radps=log_x[:, 16:19],
+        tilt_deg=tilt_deg(log_x[:, 12:16]),
+        force_n=log_u[:, 0:3], saturated_force_n=log_u[:, 3:6], thrust_n=log_u[:, 6],
+        torque_nm=log_u[:, 7:10],
+        reference_position_m=log_ref[:, 0:3], reference_velocity_mps=log_ref[:, 3:6],
+        reference_acceleration_mps2=log_ref[:, 6:9],
+        phase_index=np.asarray(log_phase, dtype=np.int64), phase_names=phase_names,
+        events=tuple(events), metadata=metadata, mission_yaml=mission_yaml,
+        mission_json=mission.to_json(), cable_length_m=l, reference_path_m=path_pts,
+        waypoints_m=marks,
+    )
+    return SimResult(record, status, tuple(warnings), divergence, simulated, tuple(arrivals))
+
+
+def _run_rk4(x, p, dt, n_steps, stride, mode, table, tolerances, n_log, progress, chunk_steps):
+    log_x = np.zeros((n_log, N_STATE))
+    log_u = np.zeros((n_log, N_CONTROL))
+    log_ref = np.zeros((n_log, 9))
+    log_phase = np.zeros(n_log, dtype=np.int64)
+    log_tension = np.zeros(n_log)
+    events = np.zeros((MAX_EVENTS, 3))
+    carry = np.zeros(8, dtype=np.int64)
+    x = x.copy()
+    start = 0
+    while start <= n_steps:
+        end = min(start + chunk_steps, n_steps + 1)
+        rk4_run(x, p, dt, start, end, n_steps, stride, mode, table, tolerances, carry, log_x,
+                log_u, log_ref, log_phase, log_tension, events)
+        if carry[C_STATUS] != ST_RUNNING:
+            break
+        if progress is not None:
+            progress(min(1.0, end / (n_steps + 1)))
+        start = end
+    n = int(carry[C_LOGGED])
+    return (log_x[:n], log_u[:n], log_ref[:n], log_phase[:n], log_tension[:n],
+            events[: int(carry[C_EVENTS])].copy(), int(carry[C_STATUS]), int(carry[C_STEP]))
+
+
+INTERVALS = {
+    # start code: (end code, name, what, consequence)
+    EV_SLACK_START: (EV_SLACK_END, "slack", "cable slack (tension <= 0)",
+                     ": the taut-cable model does not hold there"),
+    EV_INVERT_START: (EV_INVERT_END, "tilt", "vehicle tilted past 90 deg", ""),
+    EV_ABOVE_START: (EV_ABOVE_END, "load_above", "load above the quadrotor (r3 > 0)",
+                     ": outside the range the paper's analysis assumes"),
+}
+
+
+def _kernel_events_to_messages(kernel_events, dt, simulated, phase_names, events, warnings,
+                               arrivals) -> None:
+    """Turn the kernel's (step, code, value) rows into events and one warning per kind."""
+    open_at: dict[int, float] = {}
+    totals: dict[int, list[float]] = {code: [] for code in INTERVALS}
+    ends = {spec[0]: start for start, spec in INTERVALS.items()}
+    for step, code, value in kernel_events:
+        t = step * dt
+        code = int(code)
+        if code == EV_WAYPOINT:
+            k = int(value)
+            arrivals.append(t)
+            events.append(Event(t, "info", f"reached {phase_names[k]} at t = {t:.2f} s; "
+                                f"now {phase_names[k + 1]}", "waypoint"))
+        elif code in INTERVALS:
+            open_at[code] = t
+        elif code in ends and ends[code] in open_at:
+            start_code = ends[code]
+            start = open_at.pop(start_code)
+            _, name, what, why = INTERVALS[start_code]
+            totals[start_code].append(t - start)
+            events.append(Event(start, "warning", f"{what} from t = {start:.3f} s for "
+                                f"{t - start:.3f} s{why}", name))
+    for start_code, start in open_at.items():
+        _, name, what, why = INTERVALS[start_code]
+        totals[start_code].append(simulated - start)
+        events.append(Event(start, "warning", f"{what} from t = {start:.3f} s to the end of "
+                            f"the run{why}", name))
+    for start_code, spans in totals.items():
+        if spans:
+            _, _, what, why = INTERVALS[start_code]
+            first = min(e.time_s for e in events if e.name == INTERVALS[start_code][1])
+            warnings.append(f"{what} {len(spans)} time(s), {sum(spans):.3f} s in all, first at "
+                            f"t = {first:.3f} s{why}")
+
+
+# ---------------------------------------------------------------------------------------------
+# The reference integrator
+
+
+def _run_dop853(mission, x0, p, n_steps, stride, mode, table, tolerances, traj, progress):
+    from scipy.integrate import solve_ivp
+
+    dt = mission.sim.dt_s
+    n_log = n_steps // stride + 1
+    t_log = np.arange(n_log) * stride * dt
+    u = np.zeros(N_CONTROL)
+    dx = np.zeros(N_STATE)
+    ref = np.zeros(9)
+    held = {"k": 0}
+
+    def reference(t: float) -> np.ndarray:
+        if traj is not None:
+            pr, vr, ar = traj.evaluate(np.array([t]))
+            ref[0:3], ref[3:6], ref[6:9] = pr[0], vr[0], ar[0]
+        elif mode == MODE_WAYPOINTS:
+            ref[:3] = table[min(held["k"], table.shape[0] - 1), :3]
+            ref[3:] = 0.0
+        else:
+            ref[:] = table[0]
+        return ref
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        control(x, reference(t), p, u)
+        plant_derivative(x, u[6], u[7], u[8], u[9], p, dx)
+        return dx.copy()
+
+    log_x = np.zeros((n_log, N_STATE))
+    log_u = np.zeros((n_log, N_CONTROL))
+    log_ref = np.zeros((n_log, 9))
+    log_phase = np.zeros(n_log, dtype=np.int64)
+    log_tension = np.zeros(n_log)
+    kernel_events: list[tuple[float, float, float]] = []
+    flags = {"slack": 0, "inverted": 0, "above": 0}
+
+    def sample(k: int, x: np.ndarray) -> None:
+        """Log sample k; waypoint arrival, slack and inversion are checked at the samples."""
+        if mode == MODE_WAYPOINTS and held["k"] < table.shape[0]:
+            dist = np.linalg.norm(x[:3] - table[held["k"], :3])
+            if dist < tolerances[0] and np.linalg.norm(x[3:6]) < tolerances[1]:
+                kernel_events.append((k * stride, EV_WAYPOINT, held["k"]))
+                held["k"] += 1
+        control(x, reference(t_log[k]), p, u)
+        log_x[k], log_u[k], log_ref[k] = x, u, ref
+        log_phase[k] = held["k"] if mode == MODE_WAYPOINTS else 0
+        log_tension[k] = cable_tension_n(x, u[6], p)
+        slack = 1 if log_tension[k] <= 0 else 0
+        if slack != flags["slack"]:
+            kernel_events.append((k * stride, EV_SLACK_START if slack else EV_SLACK_END, 0.0))
+            flags["slack"] = slack
+        inverted = 1 if 1.0 - 2.0 * (x[13] ** 2 + x[14] ** 2) < 0 else 0
+        if inverted != flags["inverted"]:
+            kernel_events.append((k * stride, EV_INVERT_START if inverted else EV_INVERT_END,
+                                  0.0))
+            flags["inverted"] = inverted
+        above = 1 if x[8] > 0.0 else 0
+        if above != flags["above"]:
+            kernel_events.append((k * stride, EV_ABOVE_START if above else EV_ABOVE_END, 0.0))
+            flags["above"] = above
+
+    x = x0.copy()
+    status = ST_RUNNING
+    sample(0, x)
+    n_done = 1
+    # waypoint switching is checked at every sample; paths and hover go ~50 segments at once
+    segment = 1 if mode == MODE_WAYPOINTS else max(1, n_log // 50)
+    k = 0
+    while k < n_log - 1 and status == ST_RUNNING:
+        k_next = min(k + segment, n_log - 1)
+        sol = solve_ivp(rhs, (t_log[k], t_log[k_next]), x, method="DOP853", rtol=1e-11,
+                        atol=1e-12, t_eval=t_log[k + 1:k_next + 1])
+        if not sol.success:
+            status = ST_NON_FINITE
+            break
+        for j, kk in enumerate(range(k + 1, k_next + 1)):
+            xi = np.ascontiguousarray(sol.y[:, j])
+            status = _check_state(xi, p, tolerances[T_STOP_ABOVE] != 0.0)
+            if status != ST_RUNNING:
+                break
+            sample(kk, xi)
+            n_done = kk + 1
+        x = np.ascontiguousarray(sol.y[:, -1])
+        normalise_constraints(x)
+        k = k_next
+        if progress is not None:
+            progress(k / (n_log - 1))
+    n = n_done
+    return (log_x[:n], log_u[:n], log_ref[:n], log_phase[:n], log_tension[:n],
+            np.array(kernel_events, dtype=float).reshape(-1, 3), status, (n - 1) * stride)
+
+
+def hover_tension_n(mission: Mission) -> float:
+    """m_l g: the tension of a load hanging at rest."""
+    return mission.vehicle.load_mass_kg * mission.vehicle.gravity_mps2
+
+
+__all__ = ["SimResult", "hover_tension_n", "log_stride", "simulate", "tension_from_state"]
