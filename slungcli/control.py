@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 
-from slungcli._jit import jit
 from slungcli.model import (
     P_ALPHA,
     P_DELTA,
@@ -32,7 +31,6 @@ from slungcli.model import (
 N_CONTROL = 10  # f^n (3), f_sat (3), T, tau^b (3)
 
 
-@jit
 def reactive_force(x: np.ndarray, ref: np.ndarray, p: np.ndarray) -> tuple[float, float, float]:
     """f^n of (9) and corrected (12), N."""
     m_q, l, g = p[P_MQ], p[P_L], p[P_G]
@@ -58,7 +56,6 @@ def reactive_force(x: np.ndarray, ref: np.ndarray, p: np.ndarray) -> tuple[float
     return fx, fy, fz
 
 
-@jit
 def saturate(fx: float, fy: float, fz: float, p: np.ndarray) -> tuple[float, float, float]:
     """(14) corrected: alpha (1 - e^{-k_f |f|}) f / sqrt(|f|^2 + Delta^2), magnitude < alpha."""
     norm = math.sqrt(fx * fx + fy * fy + fz * fz)
@@ -67,7 +64,6 @@ def saturate(fx: float, fy: float, fz: float, p: np.ndarray) -> tuple[float, flo
     return scale * fx, scale * fy, scale * fz
 
 
-@jit
 def attitude_torque(x: np.ndarray, sx: float, sy: float, sz: float, p: np.ndarray
                     ) -> tuple[float, float, float]:
     """(13) corrected: tau = + e3 x f_sat^b - k_Omega Omega, with f_sat^b = R(q)^T f_sat."""
@@ -77,7 +73,6 @@ def attitude_torque(x: np.ndarray, sx: float, sy: float, sz: float, p: np.ndarra
     return -by - k * x[16], bx - k * x[17], -k * x[18]
 
 
-@jit
 def control(x: np.ndarray, ref: np.ndarray, p: np.ndarray, u: np.ndarray) -> None:
     """The controller; writes u = [f^n (3), f_sat (3), T, tau^b (3)]."""
     fx, fy, fz = reactive_force(x, ref, p)

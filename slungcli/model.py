@@ -5,8 +5,9 @@ direction r (6:9, unit, quadrotor -> load), cable angular velocity w (9:12, perp
 attitude quaternion q (12:16, scalar first, body -> inertial), body rates Omega (16:19).
 
 The plant is driven by the force the rotors really produce, F = T R(q) e3, and the torque tau^b;
-the controller's force f^n is only a command. Functions are written component by component so
-that numba compiles them to tight code; `_jit.jit` leaves them plain Python where numba is absent.
+the controller's force f^n is only a command. The per-step functions are written component by
+component, the way slungcli/_ckernel.c has them: that C port runs the loop, and these are its
+reference and its fallback (tests check that both give the same numbers).
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slungcli._jit import jit
 from slungcli.mission import Controller, Vehicle
 
 N_STATE = 19
@@ -56,20 +56,17 @@ def parameters(vehicle: Vehicle, controller: Controller) -> Parameters:
     return Parameters(p)
 
 
-@jit
 def cross(ax: float, ay: float, az: float, bx: float, by: float, bz: float
           ) -> tuple[float, float, float]:
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@jit
 def body_z_axis(x: np.ndarray) -> tuple[float, float, float]:
     """R(q) e3: the thrust direction in the inertial frame."""
     q0, q1, q2, q3 = x[12], x[13], x[14], x[15]
     return (2.0 * (q1 * q3 + q0 * q2), 2.0 * (q2 * q3 - q0 * q1), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
 
 
-@jit
 def to_body(x: np.ndarray, vx: float, vy: float, vz: float) -> tuple[float, float, float]:
     """R(q)^T v: an inertial vector in body axes (q* (x) v (x) q in the paper's notation)."""
     q0, q1, q2, q3 = x[12], x[13], x[14], x[15]
@@ -82,14 +79,12 @@ def to_body(x: np.ndarray, vx: float, vy: float, vz: float) -> tuple[float, floa
     return bx, by, bz
 
 
-@jit
 def cable_rate_squared(x: np.ndarray) -> float:
     """|r_dot|^2 with r_dot = w x r (7)."""
     rdx, rdy, rdz = cross(x[9], x[10], x[11], x[6], x[7], x[8])
     return rdx * rdx + rdy * rdy + rdz * rdz
 
 
-@jit
 def plant_derivative(x: np.ndarray, thrust_n: float, tau_x: float, tau_y: float, tau_z: float,
                      p: np.ndarray, dx: np.ndarray) -> None:
     """dx/dt of the 19 states under thrust T along body z and body torque tau; writes dx."""
@@ -123,7 +118,6 @@ def plant_derivative(x: np.ndarray, thrust_n: float, tau_x: float, tau_y: float,
     dx[16], dx[17], dx[18] = (tau_x - gx) / jx, (tau_y - gy) / jy, (tau_z - gz) / jz
 
 
-@jit
 def cable_tension_n(x: np.ndarray, thrust_n: float, p: np.ndarray) -> float:
     """Tension, positive when taut (ERRATA): (m_l / m)(m_q l |r_dot|^2 - r . F)."""
     m_q, m_l, l = p[P_MQ], p[P_ML], p[P_L]
@@ -132,7 +126,6 @@ def cable_tension_n(x: np.ndarray, thrust_n: float, p: np.ndarray) -> float:
     return m_l / (m_q + m_l) * (m_q * l * cable_rate_squared(x) - r_dot_F)
 
 
-@jit
 def normalise_constraints(x: np.ndarray) -> None:
     """After a step: |r| = 1, |q| = 1, w perpendicular to r (the model holds only there)."""
     nr = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8])

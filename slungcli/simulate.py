@@ -5,8 +5,9 @@ start and held over the step, as a digital controller would be; after each step 
 w . r = 0 are restored. DOP853 (reference): scipy's adaptive Dormand-Prince 8(5,3) with tight
 tolerances and the controller evaluated continuously.
 
-The RK4 loop is one compiled kernel (`rk4_run`) run in chunks, so a progress bar can follow it and
-Ctrl-C is honoured between chunks.
+The RK4 loop `rk4_run` below is the reference; `kernel.rk4_run` runs its C port (built at install)
+or, without it, this Python. It runs in chunks, so a progress bar can follow it and Ctrl-C is
+honoured between chunks.
 """
 
 from __future__ import annotations
@@ -17,8 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from slungcli import __version__
-from slungcli._jit import jit
+from slungcli import __version__, kernel
 from slungcli.control import N_CONTROL, control
 from slungcli.mission import (
     HoverReference,
@@ -60,7 +60,6 @@ C_WAYPOINT, C_SLACK, C_INVERTED, C_LOGGED, C_EVENTS, C_STATUS, C_STEP, C_ABOVE =
 T_ARRIVAL, T_SPEED, T_STOP_ABOVE = range(3)
 
 
-@jit
 def rk4_step(x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, k1: np.ndarray,
              k2: np.ndarray, k3: np.ndarray, k4: np.ndarray, xt: np.ndarray) -> None:
     """One classical RK4 step of the plant with the control u held; x is updated in place."""
@@ -80,7 +79,6 @@ def rk4_step(x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float, k1: np.ndar
     normalise_constraints(x)
 
 
-@jit
 def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: int,
             n_steps: int, log_every: int, mode: int, ref_table: np.ndarray,
             tolerances: np.ndarray, carry: np.ndarray, log_x: np.ndarray, log_u: np.ndarray,
@@ -158,7 +156,6 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             break
 
 
-@jit
 def _event(events: np.ndarray, carry: np.ndarray, step: int, code: int, value: float) -> None:
     n = carry[C_EVENTS]
     if n < events.shape[0]:
@@ -166,7 +163,6 @@ def _event(events: np.ndarray, carry: np.ndarray, step: int, code: int, value: f
         carry[C_EVENTS] = n + 1
 
 
-@jit
 def _check_state(x: np.ndarray, p: np.ndarray, stop_on_load_above: bool) -> int:
     for j in range(N_STATE):
         if not math.isfinite(x[j]):
@@ -349,8 +345,8 @@ def _run_rk4(x, p, dt, n_steps, stride, mode, table, tolerances, n_log, progress
     start = 0
     while start <= n_steps:
         end = min(start + chunk_steps, n_steps + 1)
-        rk4_run(x, p, dt, start, end, n_steps, stride, mode, table, tolerances, carry, log_x,
-                log_u, log_ref, log_phase, log_tension, events)
+        kernel.rk4_run(x, p, dt, start, end, n_steps, stride, mode, table, tolerances, carry,
+                       log_x, log_u, log_ref, log_phase, log_tension, events)
         if carry[C_STATUS] != ST_RUNNING:
             break
         if progress is not None:
@@ -433,7 +429,10 @@ def _run_dop853(mission, x0, p, n_steps, stride, mode, table, tolerances, traj, 
             ref[:] = table[0]
         return ref
 
+    control, plant_derivative = kernel.control, kernel.plant_derivative
+
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(x)
         control(x, reference(t), p, u)
         plant_derivative(x, u[6], u[7], u[8], u[9], p, dx)
         return dx.copy()

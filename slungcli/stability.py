@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slungcli.control import N_CONTROL, control
+from slungcli.control import N_CONTROL
+from slungcli.kernel import control, plant_derivative
 from slungcli.mission import Mission, first_reference_point
-from slungcli.model import N_STATE, parameters, plant_derivative
+from slungcli.model import N_STATE, parameters
 
 N_REDUCED = 15
 LABELS = ("x", "y", "z", "vx", "vy", "vz", "r1", "r2", "wx", "wy", "roll", "pitch", "Ox", "Oy",

@@ -1,0 +1,281 @@
+/*
+ * The closed-loop RK4 kernel of slung, compiled when the package is installed.
+ *
+ * A line-by-line port of slungcli/model.py (plant, eq. 6-8 as corrected by ERRATA),
+ * slungcli/control.py (reactive force (9)/(12), saturation (14), torque (13), thrust (15)) and
+ * slungcli/simulate.py (rk4_step, rk4_run). The Python functions are the reference: they run as
+ * the fallback where this library is absent, and tests check that both give the same numbers.
+ * Keep every expression in the same order as the Python source: compiled without fast-math and
+ * with -ffp-contract=off, the two then agree bit for bit.
+ *
+ * Loaded with ctypes (slungcli/kernel.py); PyInit__ckernel exists only so that setuptools can
+ * build and install it as an extension module.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdint.h>
+
+#define N_STATE 19
+#define N_CONTROL 10
+
+/* parameter vector layout: model.py */
+enum { P_MQ, P_ML, P_L, P_G, P_JX, P_JY, P_JZ, P_KP = 7, P_KD = 10, P_KW = 13, P_ALPHA, P_KF,
+       P_DELTA, P_KRATE, P_RDOT_DAMPING };
+/* simulate.py */
+enum { MODE_TABLE = 0, MODE_WAYPOINTS = 1 };
+enum { EV_WAYPOINT = 1, EV_SLACK_START, EV_SLACK_END, EV_INVERT_START, EV_INVERT_END,
+       EV_ABOVE_START, EV_ABOVE_END };
+enum { ST_RUNNING = 0, ST_NON_FINITE, ST_LOAD_ABOVE, ST_TOO_FAST };
+enum { C_WAYPOINT, C_SLACK, C_INVERTED, C_LOGGED, C_EVENTS, C_STATUS, C_STEP, C_ABOVE };
+enum { T_ARRIVAL, T_SPEED, T_STOP_ABOVE };
+#define MAX_SPEED_MPS 100.0
+
+static inline void cross(double ax, double ay, double az, double bx, double by, double bz,
+                         double *cx, double *cy, double *cz) {
+    *cx = ay * bz - az * by;
+    *cy = az * bx - ax * bz;
+    *cz = ax * by - ay * bx;
+}
+
+/* R(q) e3 */
+static inline void body_z_axis(const double *x, double *bx, double *by, double *bz) {
+    double q0 = x[12], q1 = x[13], q2 = x[14], q3 = x[15];
+    *bx = 2.0 * (q1 * q3 + q0 * q2);
+    *by = 2.0 * (q2 * q3 - q0 * q1);
+    *bz = 1.0 - 2.0 * (q1 * q1 + q2 * q2);
+}
+
+/* R(q)^T v */
+static inline void to_body(const double *x, double vx, double vy, double vz, double *bx,
+                           double *by, double *bz) {
+    double q0 = x[12], q1 = x[13], q2 = x[14], q3 = x[15];
+    *bx = ((1.0 - 2.0 * (q2 * q2 + q3 * q3)) * vx + 2.0 * (q1 * q2 + q0 * q3) * vy
+           + 2.0 * (q1 * q3 - q0 * q2) * vz);
+    *by = (2.0 * (q1 * q2 - q0 * q3) * vx + (1.0 - 2.0 * (q1 * q1 + q3 * q3)) * vy
+           + 2.0 * (q2 * q3 + q0 * q1) * vz);
+    *bz = (2.0 * (q1 * q3 + q0 * q2) * vx + 2.0 * (q2 * q3 - q0 * q1) * vy
+           + (1.0 - 2.0 * (q1 * q1 + q2 * q2)) * vz);
+}
+
+static inline double cable_rate_squared(const double *x) {
+    double rdx, rdy, rdz;
+    cross(x[9], x[10], x[11], x[6], x[7], x[8], &rdx, &rdy, &rdz);
+    return rdx * rdx + rdy * rdy + rdz * rdz;
+}
+
+void slung_plant_derivative(const double *x, double thrust_n, double tau_x, double tau_y,
+                            double tau_z, const double *p, double *dx) {
+    double m_q = p[P_MQ], m_l = p[P_ML], l = p[P_L], g = p[P_G];
+    double m = m_q + m_l;
+    double rx = x[6], ry = x[7], rz = x[8];
+    double wx = x[9], wy = x[10], wz = x[11];
+    double bx, by, bz;
+    body_z_axis(x, &bx, &by, &bz);
+    double Fx = thrust_n * bx, Fy = thrust_n * by, Fz = thrust_n * bz; /* F = T R(q) e3 */
+    double rdx, rdy, rdz;
+    cross(wx, wy, wz, rx, ry, rz, &rdx, &rdy, &rdz); /* (7) */
+    double rdot2 = rdx * rdx + rdy * rdy + rdz * rdz;
+    /* (6) m (a_l + g e3) = (r . F - m_q l |r_dot|^2) r */
+    double s = (rx * Fx + ry * Fy + rz * Fz - m_q * l * rdot2) / m;
+    dx[0] = x[3]; dx[1] = x[4]; dx[2] = x[5];
+    dx[3] = s * rx; dx[4] = s * ry; dx[5] = s * rz - g;
+    dx[6] = rdx; dx[7] = rdy; dx[8] = rdz;
+    /* (6) m_q l w_dot = -r x F */
+    double cx, cy, cz;
+    cross(rx, ry, rz, Fx, Fy, Fz, &cx, &cy, &cz);
+    double k = -1.0 / (m_q * l);
+    dx[9] = k * cx; dx[10] = k * cy; dx[11] = k * cz;
+    /* (8) q_dot = 1/2 q (x) (0, Omega) */
+    double q0 = x[12], q1 = x[13], q2 = x[14], q3 = x[15];
+    double ox = x[16], oy = x[17], oz = x[18];
+    dx[12] = -0.5 * (q1 * ox + q2 * oy + q3 * oz);
+    dx[13] = 0.5 * (q0 * ox + q2 * oz - q3 * oy);
+    dx[14] = 0.5 * (q0 * oy + q3 * ox - q1 * oz);
+    dx[15] = 0.5 * (q0 * oz + q1 * oy - q2 * ox);
+    /* (8) Omega_dot = J^-1 (tau - Omega x J Omega) */
+    double jx = p[P_JX], jy = p[P_JY], jz = p[P_JZ];
+    double gx, gy, gz;
+    cross(ox, oy, oz, jx * ox, jy * oy, jz * oz, &gx, &gy, &gz);
+    dx[16] = (tau_x - gx) / jx; dx[17] = (tau_y - gy) / jy; dx[18] = (tau_z - gz) / jz;
+}
+
+double slung_cable_tension_n(const double *x, double thrust_n, const double *p) {
+    double m_q = p[P_MQ], m_l = p[P_ML], l = p[P_L];
+    double bx, by, bz;
+    body_z_axis(x, &bx, &by, &bz);
+    double r_dot_F = thrust_n * (x[6] * bx + x[7] * by + x[8] * bz);
+    return m_l / (m_q + m_l) * (m_q * l * cable_rate_squared(x) - r_dot_F);
+}
+
+static inline void normalise_constraints(double *x) {
+    double nr = sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8]);
+    x[6] = x[6] / nr; x[7] = x[7] / nr; x[8] = x[8] / nr;
+    double wr = x[9] * x[6] + x[10] * x[7] + x[11] * x[8];
+    x[9] = x[9] - wr * x[6]; x[10] = x[10] - wr * x[7]; x[11] = x[11] - wr * x[8];
+    double nq = sqrt(x[12] * x[12] + x[13] * x[13] + x[14] * x[14] + x[15] * x[15]);
+    x[12] = x[12] / nq; x[13] = x[13] / nq; x[14] = x[14] / nq; x[15] = x[15] / nq;
+}
+
+/* control.py: reactive force (9), corrected (12), saturation (14), torque (13), thrust (15) */
+void slung_control(const double *x, const double *ref, const double *p, double *u) {
+    double m_q = p[P_MQ], l = p[P_L], g = p[P_G];
+    double m = m_q + p[P_ML];
+    double rx = x[6], ry = x[7], rz = x[8];
+    double wx = x[9], wy = x[10], wz = x[11];
+    double rdx, rdy, rdz;
+    cross(wx, wy, wz, rx, ry, rz, &rdx, &rdy, &rdz);
+    double rdot2 = rdx * rdx + rdy * rdy + rdz * rdz;
+    double k_w = p[P_KW];
+    double damp_x, damp_y;
+    if (p[P_RDOT_DAMPING] != 0.0) {
+        damp_x = -k_w * rdx; damp_y = -k_w * rdy;
+    } else {
+        damp_x = k_w * wy; damp_y = -k_w * wx;
+    }
+    double ex = x[0] - ref[0], ey = x[1] - ref[1], ez = x[2] - ref[2];
+    double evx = x[3] - ref[3], evy = x[4] - ref[4], evz = x[5] - ref[5];
+    double swing_comp = l * m_q * rdot2;
+    double fx = m * (damp_x + p[P_KP] * ex + p[P_KD] * evx + rx * g + ref[6]) + rx * swing_comp;
+    double fy = m * (damp_y + p[P_KP + 1] * ey + p[P_KD + 1] * evy + ry * g + ref[7])
+                + ry * swing_comp;
+    double fz = m * (p[P_KP + 2] * ez + p[P_KD + 2] * evz + g + ref[8]) + rz * swing_comp;
+    /* (14) corrected */
+    double norm = sqrt(fx * fx + fy * fy + fz * fz);
+    double delta = p[P_DELTA];
+    double scale = p[P_ALPHA] * (1.0 - exp(-p[P_KF] * norm)) / sqrt(norm * norm + delta * delta);
+    double sx = scale * fx, sy = scale * fy, sz = scale * fz;
+    /* (13) corrected: tau = e3 x R^T f_sat - k_Omega Omega */
+    double bx, by, bz;
+    to_body(x, sx, sy, sz, &bx, &by, &bz);
+    double k = p[P_KRATE];
+    u[0] = fx; u[1] = fy; u[2] = fz;
+    u[3] = sx; u[4] = sy; u[5] = sz;
+    u[6] = sqrt(fx * fx + fy * fy + fz * fz); /* (15) */
+    u[7] = -by - k * x[16]; u[8] = bx - k * x[17]; u[9] = -k * x[18];
+}
+
+static void rk4_step(double *x, const double *u, const double *p, double dt, double *k1,
+                     double *k2, double *k3, double *k4, double *xt) {
+    double T = u[6], tx = u[7], ty = u[8], tz = u[9];
+    int j;
+    slung_plant_derivative(x, T, tx, ty, tz, p, k1);
+    for (j = 0; j < N_STATE; j++) xt[j] = x[j] + 0.5 * dt * k1[j];
+    slung_plant_derivative(xt, T, tx, ty, tz, p, k2);
+    for (j = 0; j < N_STATE; j++) xt[j] = x[j] + 0.5 * dt * k2[j];
+    slung_plant_derivative(xt, T, tx, ty, tz, p, k3);
+    for (j = 0; j < N_STATE; j++) xt[j] = x[j] + dt * k3[j];
+    slung_plant_derivative(xt, T, tx, ty, tz, p, k4);
+    for (j = 0; j < N_STATE; j++)
+        x[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    normalise_constraints(x);
+}
+
+static void add_event(double *events, int64_t max_events, int64_t *carry, int64_t step,
+                      int64_t code, double value) {
+    int64_t n = carry[C_EVENTS];
+    if (n < max_events) {
+        events[3 * n] = (double)step;
+        events[3 * n + 1] = (double)code;
+        events[3 * n + 2] = value;
+        carry[C_EVENTS] = n + 1;
+    }
+}
+
+static int check_state(const double *x, const double *p, int stop_on_load_above) {
+    int j;
+    for (j = 0; j < N_STATE; j++)
+        if (!isfinite(x[j])) return ST_NON_FINITE;
+    if (stop_on_load_above && x[8] > 0.0) return ST_LOAD_ABOVE;
+    double l = p[2];
+    double vlx = x[3], vly = x[4], vlz = x[5];
+    if (vlx * vlx + vly * vly + vlz * vlz > MAX_SPEED_MPS * MAX_SPEED_MPS) return ST_TOO_FAST;
+    double rdx = x[10] * x[8] - x[11] * x[7];
+    double rdy = x[11] * x[6] - x[9] * x[8];
+    double rdz = x[9] * x[7] - x[10] * x[6];
+    double vqx = vlx - l * rdx, vqy = vly - l * rdy, vqz = vlz - l * rdz;
+    if (vqx * vqx + vqy * vqy + vqz * vqz > MAX_SPEED_MPS * MAX_SPEED_MPS) return ST_TOO_FAST;
+    return ST_RUNNING;
+}
+
+/* simulate.rk4_run: steps step_start..step_end-1 (and the final sample at n_steps) */
+void slung_rk4_run(double *x, const double *p, double dt, int64_t step_start, int64_t step_end,
+                   int64_t n_steps, int64_t log_every, int64_t mode, const double *ref_table,
+                   int64_t n_ref, const double *tolerances, int64_t *carry, double *log_x,
+                   double *log_u, double *log_ref, int64_t *log_phase, double *log_tension,
+                   double *events, int64_t max_events) {
+    double u[N_CONTROL] = {0}, ref[9] = {0};
+    double k1[N_STATE], k2[N_STATE], k3[N_STATE], k4[N_STATE], xt[N_STATE];
+    int64_t last = step_end < n_steps + 1 ? step_end : n_steps + 1;
+    int64_t i, phase;
+    int j;
+    for (i = step_start; i < last; i++) {
+        if (mode == MODE_WAYPOINTS) {
+            int64_t k = carry[C_WAYPOINT];
+            int64_t target = k < n_ref - 1 ? k : n_ref - 1;
+            for (j = 0; j < 3; j++) {
+                ref[j] = ref_table[9 * target + j];
+                ref[3 + j] = 0.0;
+                ref[6 + j] = 0.0;
+            }
+            if (k < n_ref) {
+                double dx = x[0] - ref[0], dy = x[1] - ref[1], dz = x[2] - ref[2];
+                double speed = sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5]);
+                if (sqrt(dx * dx + dy * dy + dz * dz) < tolerances[T_ARRIVAL]
+                    && speed < tolerances[T_SPEED]) {
+                    add_event(events, max_events, carry, i, EV_WAYPOINT, (double)k);
+                    carry[C_WAYPOINT] = k + 1;
+                    target = k + 1 < n_ref - 1 ? k + 1 : n_ref - 1;
+                    for (j = 0; j < 3; j++) ref[j] = ref_table[9 * target + j];
+                }
+            }
+            phase = carry[C_WAYPOINT];
+        } else {
+            int64_t row = n_ref > 1 ? i : 0;
+            for (j = 0; j < 9; j++) ref[j] = ref_table[9 * row + j];
+            phase = 0;
+        }
+        slung_control(x, ref, p, u);
+        double tension = slung_cable_tension_n(x, u[6], p);
+        int64_t slack = tension <= 0.0 ? 1 : 0;
+        if (slack != carry[C_SLACK]) {
+            add_event(events, max_events, carry, i, slack ? EV_SLACK_START : EV_SLACK_END,
+                      tension);
+            carry[C_SLACK] = slack;
+        }
+        int64_t inverted = 1.0 - 2.0 * (x[13] * x[13] + x[14] * x[14]) < 0.0 ? 1 : 0;
+        if (inverted != carry[C_INVERTED]) {
+            add_event(events, max_events, carry, i,
+                      inverted ? EV_INVERT_START : EV_INVERT_END, 0.0);
+            carry[C_INVERTED] = inverted;
+        }
+        int64_t above = x[8] > 0.0 ? 1 : 0;
+        if (above != carry[C_ABOVE]) {
+            add_event(events, max_events, carry, i, above ? EV_ABOVE_START : EV_ABOVE_END, 0.0);
+            carry[C_ABOVE] = above;
+        }
+        if (i % log_every == 0) {
+            int64_t n = carry[C_LOGGED];
+            for (j = 0; j < N_STATE; j++) log_x[N_STATE * n + j] = x[j];
+            for (j = 0; j < N_CONTROL; j++) log_u[N_CONTROL * n + j] = u[j];
+            for (j = 0; j < 9; j++) log_ref[9 * n + j] = ref[j];
+            log_phase[n] = phase;
+            log_tension[n] = tension;
+            carry[C_LOGGED] = n + 1;
+        }
+        carry[C_STEP] = i;
+        if (i == n_steps) break;
+        rk4_step(x, u, p, dt, k1, k2, k3, k4, xt);
+        int status = check_state(x, p, tolerances[T_STOP_ABOVE] != 0.0);
+        if (status != ST_RUNNING) {
+            carry[C_STATUS] = status;
+            carry[C_STEP] = i + 1;
+            break;
+        }
+    }
+}
+
+/* Only so that setuptools builds and installs this as an importable extension module. */
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_ckernel",
+                                    "slung's compiled kernel (loaded with ctypes)", -1, NULL};
+PyMODINIT_FUNC PyInit__ckernel(void) { return PyModule_Create(&module); }
