@@ -9,6 +9,7 @@ so that `slung --help` stays fast.
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import tempfile
@@ -23,6 +24,7 @@ if TYPE_CHECKING:
     from slungcli.mission import Mission
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+MAX_SAMPLE_RATE_HZ = 10_000.0
 
 app = typer.Typer(
     name="slung",
@@ -30,6 +32,7 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode="markdown",
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
@@ -66,6 +69,12 @@ def write_atomic(path: Path, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def check_folder(path: Path) -> None:
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        fail(f"{path}: folder {folder} does not exist")
 
 
 def load_mission(mission: Path | None, scenario: int | None) -> Mission:
@@ -127,36 +136,37 @@ def plan(
     largest steady swing angle atan(|a_h| / (g + a_z)) along the trajectory.
     """
     m = load_mission(mission, scenario)
-    if output is not None and output.suffix.lower() not in (".csv", ".json"):
-        fail(f"{output}: --output must end in .csv or .json")
-    if not rate > 0:
-        fail(f"--rate: must be > 0 Hz, got {rate:g}")
-    if plot is not None and plot.suffix.lower() != ".png":
-        fail(f"{plot}: --plot must end in .png")
-    from slungcli import planner
+    if output is not None:
+        if output.suffix.lower() not in (".csv", ".json"):
+            fail(f"{output}: --output must end in .csv or .json")
+        check_folder(output)
+    if not (math.isfinite(rate) and 0 < rate <= MAX_SAMPLE_RATE_HZ):
+        fail(f"--rate: must be a number of Hz in (0, {MAX_SAMPLE_RATE_HZ:g}], got {rate:g}")
+    if plot is not None:
+        if plot.suffix.lower() != ".png":
+            fail(f"{plot}: --plot must end in .png")
+        check_folder(plot)
+    from slungcli import plan_report, planner
 
     summary = planner.plan_mission(m)
+    # render everything first, so a failure leaves no file and prints no half result
+    files = []
+    if output is not None:
+        files.append((output, plan_report.trajectory_file(m, summary, rate,
+                                                          output.suffix.lower())))
+    if plot is not None:
+        files.append((plot, plan_report.plan_figure_png(m, summary)))
     if as_json:
         doc = {"mission": m.name, **summary.to_json()}
         print(json.dumps(doc, indent=2, allow_nan=False))
     else:
         from rich.console import Console
 
-        from slungcli.plan_report import plan_table
-
-        Console().print(plan_table(m, summary))
-    if output is not None:
-        from slungcli.plan_report import trajectory_file
-
-        write_atomic(output, trajectory_file(m, summary, rate, output.suffix.lower()))
+        Console().print(plan_report.plan_table(m, summary))
+    for path, data in files:
+        write_atomic(path, data)
         if not as_json:
-            stderr(f"wrote {output}")
-    if plot is not None:
-        from slungcli.plan_report import plan_figure_png
-
-        write_atomic(plot, plan_figure_png(m, summary))
-        if not as_json:
-            stderr(f"wrote {plot}")
+            stderr(f"wrote {path}")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -170,6 +170,8 @@ class Trajectory:
             p = np.column_stack([p, z])
             dp = np.column_stack([np.broadcast_to(self.direction_h[:2], (len(s), 2)), dz])
         d2p = np.column_stack([np.zeros((len(s), 2)), d2z])
+        # the end of the path is the final point exactly (start + L u is off by an ulp in x, y)
+        p = np.where((s >= self.length_s_m)[:, None], self.final_m[None, :], p)
         return p, dp, d2p
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

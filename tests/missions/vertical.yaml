@@ -1,0 +1,11 @@
+# A purely vertical mission: start and final share x, y; the path climbs over 10 m, ends at 6 m.
+name: vertical
+vehicle: {quad_mass_kg: 1.0, load_mass_kg: 0.146, cable_length_m: 0.65,
+          inertia_kgm2: [0.04352, 0.04352, 0.07072]}
+controller: {kp: [-1.75, -1.75, -4.0], kd: [-1.5, -1.5, -3.0], k_swing: -2.0, alpha: 20.0}
+reference:
+  kind: path
+  start_m: [2.0, -3.0, 1.0]
+  final_m: [2.0, -3.0, 6.0]
+  safety_altitudes_m: [10.0]
+  timing: {profile: constant-speed, speed_mps: 0.5}

@@ -1,0 +1,282 @@
+"""`slung plan` and `slung mission` through the real command.
+
+Subprocess runs (`run_slung`) cost ~0.4 s each, so each one checks several things; the many
+small refusals go through the same entry point in-process (`call_slung`).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import slungcli
+
+S2 = math.sqrt(15.0**2 + 10.0**2)  # scenario 3's horizontal distance
+S1 = math.hypot(7.0, -14.0 / 3.0)  # its safety point, 7/15 of the way
+DURATION_3 = S2 / 0.1  # 180.2776 s
+JSON_KEYS = {"plane_points", "spline", "duration_s", "length_m", "peak_altitude_m",
+             "max_speed_mps", "max_accel_mps2", "max_thrust_n", "max_quasistatic_swing_deg"}
+COLUMNS = ["t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "ax_mps2", "ay_mps2",
+           "az_mps2"]
+HEAVY = ("scipy", "matplotlib", "numba")
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+_IMPORT_PROBE = """
+import atexit, sys
+def _report():
+    heavy = sorted(m for m in sys.modules if m.split('.')[0] in {heavy!r})
+    sys.stderr.write('HEAVY=' + ','.join(heavy) + '\\n')
+atexit.register(_report)
+sys.argv = ['slung'] + {args!r}
+from slungcli.cli import main
+main()
+"""
+
+
+def _quadratic() -> tuple[float, float]:
+    """b, c of z = b s + c s^2 through (0, 0), (S1, 12), (S2, 3), by a 2x2 solve."""
+    b, c = np.linalg.solve([[S1, S1**2], [S2, S2**2]], [12.0, 3.0])
+    return float(b), float(c)
+
+
+def _files(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+# ---------------------------------------------------------------------------------------------
+# --version, --help, plan --help, mission --schema: they work, and import no heavy module
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["--version"], [f"slung {slungcli.__version__}"]),
+    (["--help"], ["plan", "mission", "Usage"]),
+    (["plan", "--help"], ["--json", "--output", "--rate", "--plot", "--scenario"]),
+    (["mission", "--schema"], ["quad_mass_kg", "cable_length_m", "safety_fractions",
+                               "not-a-knot", "max_accel_mps2", "duration_s"]),
+], ids=["version", "help", "plan-help", "schema"])
+def test_help_and_reference_work_without_heavy_imports(run_python, tmp_path, args, words):
+    code, out, err = run_python(_IMPORT_PROBE.format(heavy=HEAVY, args=args), cwd=tmp_path)
+    assert code == 0, err
+    for word in words:
+        assert word in out
+    heavy_line = [line for line in err.splitlines() if line.startswith("HEAVY=")]
+    assert heavy_line == ["HEAVY="], err  # none of scipy, matplotlib, numba was imported
+
+
+def test_version_through_the_module_entry_point(run_slung):
+    code, out, err = run_slung("--version")
+    assert (code, out.strip(), err) == (0, f"slung {slungcli.__version__}", "")
+
+
+# ---------------------------------------------------------------------------------------------
+# slung plan --scenario 3: table, JSON, trajectory files; from another folder (package data)
+
+
+def test_plan_scenario3_table_from_another_folder(run_slung, tmp_path):
+    code, out, err = run_slung("plan", "--scenario", "3", cwd=tmp_path)
+    assert code == 0, err
+    b, c = _quadratic()
+    for text in ("scenario-3", "(0.000, 0.000)", f"({S1:.3f}, 12.000)", f"({S2:.3f}, 3.000)",
+                 "8.413", "18.028", "not-a-knot", f"b={b:.6g}", f"c={c:.6g}", "180.28",
+                 "constant-speed", "max thrust", "max quasi-static swing", "peak altitude"):
+        assert text in out, text
+    assert "Traceback" not in err
+    assert _files(tmp_path) == []  # plan without -o writes nothing
+
+
+def test_plan_scenario3_json_and_csv(run_slung, tmp_path):
+    out_csv = tmp_path / "out.csv"
+    code, out, err = run_slung("plan", "--scenario", "3", "--json", "-o", out_csv,
+                               "--rate", "10", cwd=tmp_path)
+    assert code == 0, err
+    doc = json.loads(out)  # the whole of stdout is one JSON document
+    assert err == ""
+    assert JSON_KEYS.issubset(doc)
+    assert np.array(doc["plane_points"]) == pytest.approx(
+        np.array([[0.0, 0.0], [S1, 12.0], [S2, 3.0]]), abs=1e-9)
+    b, c = _quadratic()
+    assert doc["spline"]["kind"] == "not-a-knot"
+    segments = doc["spline"]["segments"]
+    assert [set(seg) for seg in segments] == [{"s_start", "s_end", "a", "b", "c", "d"}] * 2
+    assert [segments[0][k] for k in "abcd"] == pytest.approx([0.0, b, c, 0.0], abs=1e-10)
+    assert (segments[0]["s_start"], segments[0]["s_end"]) == pytest.approx((0.0, S1))
+    assert (segments[1]["s_start"], segments[1]["s_end"]) == pytest.approx((S1, S2))
+    # z = a + b u + c u^2 + d u^3 of the last segment at its end is the final altitude
+    last = segments[-1]
+    u = last["s_end"] - last["s_start"]
+    assert last["a"] + last["b"] * u + last["c"] * u**2 + last["d"] * u**3 == pytest.approx(3.0)
+    assert doc["duration_s"] == pytest.approx(DURATION_3, rel=1e-12)
+    assert doc["peak_altitude_m"] == pytest.approx(-b * b / (4 * c), abs=1e-6)
+    assert doc["max_speed_mps"] == pytest.approx(0.1 * math.sqrt(1 + b * b), rel=1e-9)
+    assert doc["max_accel_mps2"] == pytest.approx(2 * abs(c) * 0.01, rel=1e-9)
+    assert doc["max_thrust_n"] == pytest.approx(1.146 * 9.81, rel=1e-9)
+    assert doc["max_quasistatic_swing_deg"] == pytest.approx(0.0, abs=1e-9)
+    assert 29.0 < doc["length_m"] < 29.7  # longer than the chord sqrt(18.03^2 + 3^2) twice over
+    # the CSV: header, one row per 1/rate s and the end point
+    with out_csv.open() as handle:
+        rows = list(csv.reader(handle))
+    assert rows[0] == COLUMNS
+    data = np.array(rows[1:], dtype=float)
+    assert len(data) == math.floor(DURATION_3 * 10) + 2
+    assert data[:-1, 0] == pytest.approx(np.arange(len(data) - 1) / 10.0)
+    assert data[-1, 0] == pytest.approx(DURATION_3)
+    assert data[0, 1:4].tolist() == [0.0, 0.0, 0.0]
+    assert data[-1, 1:4].tolist() == [15.0, -10.0, 3.0]
+    assert np.hypot(data[:-1, 4], data[:-1, 5]) == pytest.approx(0.1)  # horizontal speed k
+    assert _files(tmp_path) == ["out.csv"]  # no temporary file left behind
+
+
+def test_plan_json_trajectory_file(run_slung, tmp_path):
+    out_json = tmp_path / "traj.json"
+    code, out, err = run_slung("plan", "--scenario", "3", "-o", out_json, "--rate", "20",
+                               cwd=tmp_path)
+    assert code == 0, err
+    doc = json.loads(out_json.read_text())
+    n = math.floor(DURATION_3 * 20) + 2
+    for name in COLUMNS:
+        assert len(doc[name]) == n, name
+    assert doc["t_s"][1] == pytest.approx(0.05)
+    assert [doc["x_m"][-1], doc["y_m"][-1], doc["z_m"][-1]] == [15.0, -10.0, 3.0]
+    assert "180.28" in out  # the table still goes to stdout
+    assert _files(tmp_path) == ["traj.json"]
+
+
+def test_plan_own_mission_with_plot(run_slung, missions_dir, tmp_path):
+    png, out_csv = tmp_path / "x.png", tmp_path / "own.csv"
+    code, out, err = run_slung("plan", missions_dir / "own_smooth.yaml", "--plot", png,
+                               "-o", out_csv, "--rate", "5", cwd=tmp_path)
+    assert code == 0, err
+    assert png.read_bytes()[:8] == PNG_SIGNATURE
+    assert png.stat().st_size > 10_000
+    assert "own-smooth" in out and "smooth" in out and "natural-cubic" in out
+    data = np.loadtxt(out_csv, delimiter=",", skiprows=1)
+    assert data.shape[1] == len(COLUMNS)
+    assert data[0, 1:4].tolist() == [-4.0, 3.0, 1.0] and data[-1, 1:4].tolist() == [20, -4, 2]
+    # rest to rest, within the mission's limits (1.5 m/s, 0.4 m/s^2)
+    assert np.abs(data[[0, -1], 4:]).max() < 1e-12
+    assert np.linalg.norm(data[:, 4:7], axis=1).max() <= 1.5 * (1 + 1e-6)
+    assert np.linalg.norm(data[:, 7:10], axis=1).max() <= 0.4 * (1 + 1e-6)
+    assert _files(tmp_path) == ["own.csv", "x.png"]
+
+
+@pytest.mark.parametrize(("scenario", "kind", "words"), [
+    ("1", "hover", ["hover point", "(0, 0, 2)", "20.00 s"]),
+    ("2", "waypoints", ["waypoints", "(20, 10, 5)", "(-1, 1, 10)", "0.1 m"]),
+])
+def test_plan_hover_and_waypoints_scenarios(run_slung, call_slung, tmp_path, scenario, kind,
+                                            words):
+    code, out, err = run_slung("plan", "--scenario", scenario, "--json", cwd=tmp_path)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["kind"] == kind
+    assert doc["max_thrust_n"] == pytest.approx(1.146 * 9.81)
+    assert doc["max_quasistatic_swing_deg"] == 0.0
+    code, out, err = call_slung("plan", "--scenario", scenario)
+    assert code == 0, err
+    for word in words:
+        assert word in out, word
+
+
+def test_plan_hover_trajectory_file(call_slung, tmp_path):
+    out_csv = tmp_path / "hover.csv"
+    code, _out, err = call_slung("plan", "--scenario", "1", "-o", out_csv, "--rate", "10")
+    assert code == 0, err
+    data = np.loadtxt(out_csv, delimiter=",", skiprows=1)
+    assert len(data) == 20 * 10 + 1  # the sim's 20 s at 10 Hz, both ends
+    assert np.all(data[:, 1:4] == [0.0, 0.0, 2.0]) and np.all(data[:, 4:] == 0.0)
+
+
+def test_plan_vertical_mission(call_slung, missions_dir):
+    code, out, err = call_slung("plan", missions_dir / "vertical.yaml", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["peak_altitude_m"] >= 10.0 - 1e-9
+    assert doc["safety_points_m"] == [[2.0, -3.0, 10.0]]
+
+
+def test_mission_command_validates(call_slung, missions_dir):
+    code, out, err = call_slung("mission", missions_dir / "own_smooth.yaml")
+    assert code == 0 and "ok" in out, err
+    code, out, err = call_slung("mission", "--scenario", "3", "--resolved")
+    assert code == 0, err
+    resolved = json.loads(out)
+    assert resolved["reference"]["final_m"] == [15.0, -10.0, 3.0]
+    assert resolved["sim"]["duration_s"] == pytest.approx(DURATION_3 + 60.0)
+    code, _out, err = call_slung("mission", missions_dir / "bad_gain_sign.yaml")
+    assert code == 2 and "controller.k_swing" in err and len(err.splitlines()) == 1
+
+
+# ---------------------------------------------------------------------------------------------
+# refusals: exit 2, one line, no traceback, no file left behind
+
+
+def _refused(code: int, out: str, err: str, *words: str) -> None:
+    assert code == 2, (code, out, err)
+    assert "Traceback" not in err
+    assert len(err.splitlines()) == 1, err
+    for word in words:
+        assert word in err, (word, err)
+
+
+def test_scenario_refusals_through_a_real_subprocess(run_slung, missions_dir, tmp_path):
+    _refused(*run_slung("plan", "--scenario", "9", cwd=tmp_path), "scenario", "9")
+    _refused(*run_slung("plan", missions_dir / "vertical.yaml", "--scenario", "3",
+                        cwd=tmp_path), "not both")
+    _refused(*run_slung("plan", "--scenario", "3", "-o", tmp_path / "out.txt", cwd=tmp_path),
+             "out.txt", ".csv or .json")
+    assert _files(tmp_path) == []
+
+
+def test_plan_refusals(call_slung, missions_dir, tmp_path):
+    _refused(*call_slung("plan"), "--scenario")
+    _refused(*call_slung("plan", "--scenario", "0"), "scenario")
+    _refused(*call_slung("plan", "--scenario", "3", "--rate", "0"), "--rate")
+    _refused(*call_slung("plan", "--scenario", "3", "--rate", "-5"), "--rate")
+    _refused(*call_slung("plan", "--scenario", "3", "--plot", tmp_path / "x.jpg"), "x.jpg")
+    _refused(*call_slung("plan", "--scenario", "3", "-o", tmp_path / "out.txt"), "out.txt")
+    # a bad mission with -o and --plot writes nothing
+    _refused(*call_slung("plan", missions_dir / "bad_gain_sign.yaml", "-o", tmp_path / "a.csv",
+                         "--plot", tmp_path / "a.png"), "bad_gain_sign.yaml")
+    # an output folder that does not exist
+    missing = tmp_path / "no" / "such" / "out.csv"
+    _refused(*call_slung("plan", "--scenario", "3", "-o", missing), str(missing.parent))
+    assert _files(tmp_path) == []
+
+
+def test_write_atomic_leaves_nothing_when_the_write_fails(tmp_path, monkeypatch):
+    from slungcli import cli
+
+    target = tmp_path / "out.csv"
+    target.write_text("old content\n")
+
+    def broken_replace(src, dst):
+        raise KeyboardInterrupt  # e.g. Ctrl-C just before the rename
+
+    monkeypatch.setattr(cli.os, "replace", broken_replace)
+    with pytest.raises(KeyboardInterrupt):
+        cli.write_atomic(target, b"new content\n")
+    assert _files(tmp_path) == ["out.csv"]  # no .part file left
+    assert target.read_text() == "old content\n"  # the old file is untouched
+    monkeypatch.undo()
+    cli.write_atomic(target, b"new content\n")
+    assert target.read_text() == "new content\n"
+
+
+# ---------------------------------------------------------------------------------------------
+# no traceback and no file left behind on refused output options
+
+
+def test_infinite_rate_is_refused(call_slung, tmp_path):
+    _refused(*call_slung("plan", "--scenario", "3", "-o", tmp_path / "out.csv", "--rate",
+                         "inf"), "--rate")
+
+
+def test_failed_plot_leaves_no_trajectory_file(call_slung, tmp_path):
+    _refused(*call_slung("plan", "--scenario", "1", "-o", tmp_path / "out.csv", "--plot",
+                         tmp_path / "missing" / "x.png"), "missing")
+    assert _files(tmp_path) == []

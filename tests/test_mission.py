@@ -1,0 +1,480 @@
+"""Mission files: every bad file gets one line naming the file and the key; good ones load.
+
+The bad files are built from a small valid mission (conftest `mission_dict`) with one key broken,
+and go both through `load_mission_text` (the key path is checked on the exception) and through the
+real CLI entry point (`slung plan FILE`: exit 2, one line on stderr, no traceback). A few go
+through a real subprocess as well (test_cli_plan.py and the end of this file).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from slungcli.mission import (
+    HoverReference,
+    MissionError,
+    PathReference,
+    WaypointsReference,
+    load_mission_file,
+    load_mission_text,
+    scenario_path,
+)
+
+DELETE = object()
+INF, NAN = float("inf"), float("nan")
+
+
+def _edit(data: dict[str, Any], key: str, value: Any) -> dict[str, Any]:
+    """Set (or delete, with DELETE) the value at a dotted key path; return data."""
+    *parents, last = key.split(".")
+    node = data
+    for name in parents:
+        node = node[name]
+    if value is DELETE:
+        del node[last]
+    else:
+        node[last] = value
+    return data
+
+
+def _rename(data: dict[str, Any], key: str, new_name: str) -> dict[str, Any]:
+    *parents, last = key.split(".")
+    node = data
+    for name in parents:
+        node = node[name]
+    node[new_name] = node.pop(last)
+    return data
+
+
+HOVER = {"kind": "hover", "position_m": [0.0, 0.0, 2.0]}
+WAYPOINTS = {"kind": "waypoints", "waypoints_m": [[0.0, 0.0, 3.0], [20.0, 10.0, 5.0]]}
+
+# (id, edits, key path the message must name, words the message must contain)
+# edits: list of ("set", key, value) / ("rename", key, new name)
+BAD_CASES: list[tuple[str, list[tuple], str, tuple[str, ...]]] = [
+    # unknown keys, with the nearest valid key suggested
+    ("unknown-top", [("rename", "vehicle", "vehicel")], "vehicel",
+     ("unknown key", "did you mean 'vehicle'")),
+    ("unknown-vehicle", [("rename", "vehicle.quad_mass_kg", "quad_mass")], "vehicle.quad_mass",
+     ("unknown key", "did you mean 'quad_mass_kg'")),
+    ("unknown-timing", [("rename", "reference.timing.speed_mps", "sped_mps")],
+     "reference.timing.sped_mps", ("did you mean 'speed_mps'",)),
+    # missing required keys
+    ("missing-name", [("set", "name", DELETE)], "name", ("missing",)),
+    ("missing-controller", [("set", "controller", DELETE)], "controller", ("missing",)),
+    ("missing-cable", [("set", "vehicle.cable_length_m", DELETE)], "vehicle.cable_length_m",
+     ("missing",)),
+    ("missing-kind", [("set", "reference.kind", DELETE)], "reference.kind", ("missing",)),
+    ("missing-timing", [("set", "reference.timing", DELETE)], "reference.timing", ("missing",)),
+    ("missing-speed", [("set", "reference.timing.speed_mps", DELETE)],
+     "reference.timing.speed_mps", ("missing",)),
+    ("missing-hover-point", [("set", "reference", {"kind": "hover"})], "reference.position_m",
+     ("missing",)),
+    ("empty-required", [("set", "vehicle.quad_mass_kg", None)], "vehicle.quad_mass_kg",
+     ("empty",)),
+    # wrong types
+    ("string-for-number", [("set", "vehicle.quad_mass_kg", "heavy")], "vehicle.quad_mass_kg",
+     ("must be a number", "string")),
+    ("quoted-number", [("set", "sim.dt_s", "0.001")], "sim.dt_s", ("must be a number",)),
+    ("number-for-list", [("set", "vehicle.inertia_kgm2", 0.04)], "vehicle.inertia_kgm2",
+     ("list of 3 numbers",)),
+    ("bool-for-number", [("set", "controller.k_swing", True)], "controller.k_swing",
+     ("must be a number", "boolean")),
+    ("list-for-number", [("set", "vehicle.load_mass_kg", [0.1])], "vehicle.load_mass_kg",
+     ("must be a number", "list")),
+    ("short-vector", [("set", "reference.start_m", [0.0, 0.0])], "reference.start_m",
+     ("3 numbers",)),
+    ("string-in-vector", [("set", "controller.kd", [-1.5, "x", -3.0])], "controller.kd[1]",
+     ("must be a number",)),
+    ("number-for-name", [("set", "name", 5)], "name", ("string",)),
+    ("scalar-for-section", [("set", "sim", "fast")], "sim", ("mapping",)),
+    ("bad-choice", [("set", "reference.spline", "cubic")], "reference.spline",
+     ("not allowed", "natural-cubic", "not-a-knot")),
+    ("bad-kind", [("set", "reference.kind", "circle")], "reference.kind",
+     ("hover", "waypoints", "path")),
+    ("point-not-list", [("set", "reference", {"kind": "waypoints", "waypoints_m": [1, 2, 3]})],
+     "reference.waypoints_m[0]", ("3 numbers",)),
+    # non-finite numbers
+    ("inf-mass", [("set", "vehicle.quad_mass_kg", INF)], "vehicle.quad_mass_kg", ("finite",)),
+    ("nan-length", [("set", "vehicle.cable_length_m", NAN)], "vehicle.cable_length_m",
+     ("finite",)),
+    ("nan-in-gain", [("set", "controller.kp", [-1.75, NAN, -4.0])], "controller.kp[1]",
+     ("finite",)),
+    ("inf-start", [("set", "reference.start_m", [0.0, -INF, 0.0])], "reference.start_m[1]",
+     ("finite",)),
+    # non-positive masses, length, inertia, dt, duration
+    ("zero-quad-mass", [("set", "vehicle.quad_mass_kg", 0)], "vehicle.quad_mass_kg", ("> 0",)),
+    ("negative-load-mass", [("set", "vehicle.load_mass_kg", -0.1)], "vehicle.load_mass_kg",
+     ("> 0",)),
+    ("zero-length", [("set", "vehicle.cable_length_m", 0.0)], "vehicle.cable_length_m",
+     ("> 0",)),
+    ("zero-inertia", [("set", "vehicle.inertia_kgm2", [0.04, 0.0, 0.07])],
+     "vehicle.inertia_kgm2[1]", ("> 0",)),
+    ("negative-inertia", [("set", "vehicle.inertia_kgm2", [0.04, 0.04, -0.07])],
+     "vehicle.inertia_kgm2[2]", ("> 0",)),
+    ("zero-dt", [("set", "sim.dt_s", 0.0)], "sim.dt_s", ("> 0",)),
+    ("negative-dt", [("set", "sim.dt_s", -0.001)], "sim.dt_s", ("> 0",)),
+    ("zero-duration", [("set", "sim.duration_s", 0)], "sim.duration_s", ("> 0",)),
+    ("negative-duration", [("set", "sim.duration_s", -5.0)], "sim.duration_s", ("> 0",)),
+    ("zero-gravity", [("set", "vehicle.gravity_mps2", 0.0)], "vehicle.gravity_mps2", ("> 0",)),
+    ("zero-speed", [("set", "reference.timing.speed_mps", 0.0)], "reference.timing.speed_mps",
+     ("> 0",)),
+    # cable direction and attitude not (close to) unit length
+    ("long-cable-direction", [("set", "initial_state.cable_direction", [0.0, 0.0, -2.0])],
+     "initial_state.cable_direction", ("unit vector",)),
+    ("short-cable-direction", [("set", "initial_state.cable_direction", [0.5, 0.0, -0.5])],
+     "initial_state.cable_direction", ("unit vector",)),
+    ("zero-cable-direction", [("set", "initial_state.cable_direction", [0.0, 0.0, 0.0])],
+     "initial_state.cable_direction", ("unit vector",)),
+    ("bad-quaternion", [("set", "initial_state.attitude", [1.0, 0.1, 0.0, 0.0])],
+     "initial_state.attitude", ("unit quaternion",)),
+    # gains with the wrong sign: the appendix requires kp, kd, k_swing < 0
+    ("positive-kp", [("set", "controller.kp", [-1.75, 1.75, -4.0])], "controller.kp[1]",
+     ("< 0", "appendix")),
+    ("zero-kd", [("set", "controller.kd", [-1.5, -1.5, 0.0])], "controller.kd[2]",
+     ("< 0", "appendix")),
+    ("positive-k-swing", [("set", "controller.k_swing", 2.0)], "controller.k_swing",
+     ("< 0", "appendix")),
+    ("zero-k-swing", [("set", "controller.k_swing", 0)], "controller.k_swing",
+     ("< 0", "appendix")),
+    # path geometry
+    ("start-equals-final", [("set", "reference.final_m", [1.0, 2.0, 0.5])], "reference.final_m",
+     ("differ",)),
+    ("no-safety-altitude", [("set", "reference.safety_altitudes_m", [])],
+     "reference.safety_altitudes_m", ("empty",)),
+    ("fraction-zero", [("set", "reference.safety_fractions", [0.0])],
+     "reference.safety_fractions[0]", ("between 0 and 1",)),
+    ("fraction-one", [("set", "reference.safety_fractions", [1.0])],
+     "reference.safety_fractions[0]", ("between 0 and 1",)),
+    ("fraction-above-one", [("set", "reference.safety_fractions", [1.5])],
+     "reference.safety_fractions[0]", ("between 0 and 1",)),
+    ("fraction-negative", [("set", "reference.safety_fractions", [-0.2])],
+     "reference.safety_fractions[0]", ("between 0 and 1",)),
+    ("fractions-decreasing", [("set", "reference.safety_altitudes_m", [6.0, 5.0]),
+                              ("set", "reference.safety_fractions", [0.6, 0.4])],
+     "reference.safety_fractions[1]", ("increase",)),
+    ("fractions-equal", [("set", "reference.safety_altitudes_m", [6.0, 5.0]),
+                         ("set", "reference.safety_fractions", [0.5, 0.5])],
+     "reference.safety_fractions[1]", ("increase",)),
+    ("fractions-count", [("set", "reference.safety_fractions", [0.3, 0.6])],
+     "reference.safety_fractions", ("one fraction per safety altitude",)),
+    ("vertical-repeated-altitude", [("set", "reference.final_m", [1.0, 2.0, 4.0]),
+                                    ("set", "reference.safety_altitudes_m", [0.5])],
+     "reference.safety_altitudes_m[0]", ("vertical",)),
+    ("vertical-final-at-last-altitude", [("set", "reference.final_m", [1.0, 2.0, 6.0])],
+     "reference.final_m", ("vertical",)),
+    ("smooth-without-accel", [("set", "reference.timing.profile", "smooth")],
+     "reference.timing.max_accel_mps2", ("smooth",)),
+    ("constant-speed-with-accel", [("set", "reference.timing.max_accel_mps2", 1.0)],
+     "reference.timing.max_accel_mps2", ("smooth",)),
+    # a reference key used with the wrong kind
+    ("waypoints-on-hover", [("set", "reference", {**HOVER, "waypoints_m": [[0, 0, 1]]})],
+     "reference.waypoints_m", ("not used by a 'hover' reference",)),
+    ("spline-on-waypoints", [("set", "reference", {**WAYPOINTS, "spline": "not-a-knot"})],
+     "reference.spline", ("not used by a 'waypoints' reference",)),
+    ("position-on-path", [("set", "reference.position_m", [0, 0, 1])], "reference.position_m",
+     ("not used by a 'path' reference",)),
+    # sim settings that cannot work
+    ("dt-too-large", [("set", "sim.dt_s", 0.5)], "sim.dt_s", ("<= 0.1",)),
+    ("log-faster-than-dt", [("set", "sim.log_rate_hz", 5000.0)], "sim.log_rate_hz",
+     ("1/dt_s",)),
+    ("criteria-not-mapping", [("set", "criteria", [1, 2])], "criteria", ("mapping",)),
+]
+
+
+def _apply(data: dict[str, Any], edits: list[tuple]) -> dict[str, Any]:
+    for op, key, value in edits:
+        _edit(data, key, value) if op == "set" else _rename(data, key, value)
+    return data
+
+
+def _assert_one_line(code: int, out: str, err: str, path: Path, key: str) -> str:
+    assert code == 2, (code, out, err)
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert str(path) in lines[0]
+    assert key in lines[0]
+    return lines[0]
+
+
+def test_base_mission_is_valid(mission_dict) -> None:
+    """The cases below break one key each: the unbroken mission must load (else they prove
+    nothing)."""
+    mission = load_mission_text(yaml.safe_dump(mission_dict()), "base.yaml")
+    assert isinstance(mission.reference, PathReference)
+
+
+@pytest.mark.parametrize(("edits", "key", "words"), [c[1:] for c in BAD_CASES],
+                         ids=[c[0] for c in BAD_CASES])
+def test_bad_mission_is_refused(mission_dict, write_mission, call_slung, edits, key, words):
+    data = _apply(mission_dict(), edits)
+    text = yaml.safe_dump(data, sort_keys=False)
+    with pytest.raises(MissionError) as info:
+        load_mission_text(text, "m.yaml")
+    err = info.value
+    assert err.key == key
+    assert str(err).startswith(f"m.yaml: {key}: ")
+    assert "\n" not in str(err)
+    for word in words:
+        assert word in str(err)
+    # the same file through the real CLI entry point
+    path = write_mission(text, "bad.yaml")
+    line = _assert_one_line(*call_slung("plan", path), path, key)
+    assert line.startswith("slung: error: ")
+    for word in words:
+        assert word in line
+
+
+def _text_error(text: str) -> MissionError:
+    with pytest.raises(MissionError) as info:
+        load_mission_text(text, "t.yaml")
+    assert "\n" not in str(info.value)
+    assert str(info.value).startswith("t.yaml: ")
+    return info.value
+
+
+def test_yaml_syntax_error_names_line_and_column() -> None:
+    # the second ':' of "  load_mass_kg: 0.146: 2" is on line 4, column 22
+    text = "name: x\nvehicle:\n  quad_mass_kg: 1.0\n  load_mass_kg: 0.146: 2\n"
+    err = _text_error(text)
+    assert "line 4, column 22" in str(err)
+    assert "YAML syntax error" in str(err)
+    err = _text_error("name: [1, 2\nx: 3\n")  # unclosed list: the ':' on line 2 is unexpected
+    assert re.search(r"line 2, column \d+", str(err))
+    err = _text_error("\tname: x\n")
+    assert "line 1, column 1" in str(err)
+
+
+@pytest.mark.parametrize("text", ["name: a\nname: b\n",
+                                  "name: a\nvehicle:\n  quad_mass_kg: 1\n  quad_mass_kg: 2\n"],
+                         ids=["top", "nested"])
+def test_duplicate_key_is_refused(text: str) -> None:
+    err = _text_error(text)
+    assert "duplicate key" in str(err)
+    assert re.search(r"line \d+", str(err))
+
+
+def test_unhashable_key_is_refused_without_traceback() -> None:
+    assert "key" in str(_text_error("? [1, 2]\n: 3\n"))
+
+
+@pytest.mark.parametrize(("text", "words"), [
+    ("", ("empty",)),
+    ("# only a comment\n\n", ("empty",)),
+    ("- 1\n- 2\n", ("top level", "list")),
+    ("just a string\n", ("top level", "string")),
+    ("42\n", ("top level", "number")),
+], ids=["empty", "comments-only", "list", "string", "number"])
+def test_not_a_mission_document(text: str, words: tuple[str, ...]) -> None:
+    err = _text_error(text)
+    for word in words:
+        assert word in str(err)
+
+
+@pytest.mark.parametrize(("content", "words"), [
+    (b"\x89PNG\r\n\x1a\n\xff\xfe\x00\x00binary", ("not a text file",)),
+    (b"name: x\x00\x01\x02\n", ("not a text file",)),  # valid UTF-8, but NUL is not YAML
+], ids=["not-utf8", "nul-bytes"])
+def test_binary_file_is_refused(write_mission, call_slung, content: bytes, words) -> None:
+    path = write_mission(content, "binary.yaml")
+    with pytest.raises(MissionError) as info:
+        load_mission_file(path)
+    assert "\n" not in str(info.value)
+    for word in words:
+        assert word in str(info.value)
+    code, _out, err = call_slung("plan", path)
+    assert code == 2 and len(err.splitlines()) == 1 and str(path) in err
+
+
+def test_missing_file_and_folder_are_refused(tmp_path: Path, call_slung) -> None:
+    missing = tmp_path / "nope.yaml"
+    with pytest.raises(MissionError, match="no such file"):
+        load_mission_file(missing)
+    with pytest.raises(MissionError, match="folder"):
+        load_mission_file(tmp_path)
+    for path in (missing, tmp_path):
+        code, _out, err = call_slung("plan", path)
+        assert code == 2 and len(err.splitlines()) == 1 and str(path) in err, err
+
+
+def test_exponent_without_dot_is_a_number(mission_dict) -> None:
+    """PyYAML (YAML 1.1) reads 1e-3 as a string; a mission reads it as the number a user means,
+    without changing yaml.safe_load for anyone else."""
+    text = yaml.safe_dump(mission_dict()).replace("dt_s: 0.001", "dt_s: 1e-3")
+    assert "dt_s: 1e-3" in text
+    assert load_mission_text(text).sim.dt_s == 0.001
+    assert yaml.safe_load("x: 1e-3") == {"x": "1e-3"}
+
+
+# ---------------------------------------------------------------------------------------------
+# good missions: defaults
+
+
+MINIMAL = """
+name: minimal
+vehicle: {quad_mass_kg: 2.0, load_mass_kg: 0.5, cable_length_m: 1.0, inertia_kgm2: [0.1, 0.1, 0.2]}
+controller: {kp: [-1, -1, -2], kd: [-1, -1, -2], k_swing: -1, alpha: 20}
+"""
+
+
+def test_defaults_of_a_hover_mission() -> None:
+    m = load_mission_text(MINIMAL + "reference: {kind: hover, position_m: [1, 2, 3]}\n")
+    assert m.vehicle.gravity_mps2 == 9.81
+    assert m.vehicle.total_mass_kg == 2.5
+    # ERRATA: k_Omega = 2 zeta sqrt(alpha J_x) with zeta = 0.5
+    assert m.controller.k_rate == pytest.approx(math.sqrt(20 * 0.1), rel=1e-12)
+    assert (m.controller.k_f, m.controller.delta) == (1.0, 0.001)
+    assert isinstance(m.reference, HoverReference)
+    assert m.reference.position_m == (1.0, 2.0, 3.0)
+    init = m.initial_state
+    assert init.load_position_m == (1.0, 2.0, 3.0)  # the reference's first point
+    assert init.load_velocity_mps == (0.0, 0.0, 0.0)
+    assert init.cable_direction == (0.0, 0.0, -1.0)  # hanging
+    assert init.attitude == (1.0, 0.0, 0.0, 0.0)  # level
+    assert init.body_rate_radps == (0.0, 0.0, 0.0)
+    assert (m.sim.duration_s, m.sim.dt_s, m.sim.log_rate_hz) == (20.0, 0.001, 100.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.name = "changed"  # type: ignore[misc]
+    json.dumps(m.to_dict(), allow_nan=False)
+
+
+def test_defaults_of_waypoints_and_path_missions() -> None:
+    m = load_mission_text(MINIMAL + "reference: {kind: waypoints, waypoints_m: [[0, 0, 3]]}\n")
+    assert isinstance(m.reference, WaypointsReference)
+    assert (m.reference.arrival_tolerance_m, m.reference.speed_tolerance_mps) == (0.1, 0.1)
+    assert m.sim.duration_s == 60.0
+    m = load_mission_text(MINIMAL + "reference: {kind: path, start_m: [0, 0, 0], final_m: "
+                          "[3, 4, 0], safety_altitudes_m: 2, timing: {profile: constant-speed, "
+                          "speed_mps: 0.5}}\n")
+    assert isinstance(m.reference, PathReference)
+    assert m.reference.spline == "natural-cubic"
+    assert m.reference.safety_altitudes_m == (2.0,)
+    assert m.reference.safety_fractions is None
+    assert m.sim.duration_s == pytest.approx(5.0 / 0.5 + 60.0)  # the path, then 60 s of hover
+
+
+def test_hand_written_good_missions_load(missions_dir: Path) -> None:
+    own = load_mission_file(missions_dir / "own_smooth.yaml")
+    assert own.reference.timing.profile == "smooth"
+    assert own.sim.dt_s == 0.002
+    vertical = load_mission_file(missions_dir / "vertical.yaml")
+    assert vertical.reference.start_m[:2] == vertical.reference.final_m[:2]
+
+
+@pytest.mark.parametrize(("name", "key"), [("bad_syntax.yaml", "line 4"),
+                                           ("bad_unknown_key.yaml", "vehicel"),
+                                           ("bad_gain_sign.yaml", "controller.k_swing")])
+def test_hand_written_bad_missions(missions_dir: Path, name: str, key: str) -> None:
+    with pytest.raises(MissionError, match=re.escape(key)):
+        load_mission_file(missions_dir / name)
+
+
+# ---------------------------------------------------------------------------------------------
+# the shipped scenarios carry the paper's values (Sec. V, Table I), with ERRATA's changes
+
+
+@pytest.mark.parametrize("number", [1, 2, 3])
+def test_shipped_scenario_carries_table_one_and_the_gains(number: int) -> None:
+    m = load_mission_file(scenario_path(number))
+    v, c = m.vehicle, m.controller
+    # Table I
+    assert (v.quad_mass_kg, v.load_mass_kg, v.cable_length_m) == (1.0, 0.146, 0.65)
+    assert v.inertia_kgm2 == (0.04352, 0.04352, 0.07072)
+    assert v.gravity_mps2 == 9.81
+    # Sec. V-A gains, the same in all three scenarios
+    assert c.kp == (-1.75, -1.75, -4.0)
+    assert c.kd == (-1.5, -1.5, -3.0)
+    assert c.k_swing == -2.0
+    assert (c.k_f, c.delta) == (1.0, 0.001)
+    # ERRATA: alpha = 3 cannot work; scenarios 1, 2 use alpha 1000, k_Omega 6.6, scenario 3
+    # alpha 20 with k_Omega = 2 * 0.5 * sqrt(20 * 0.04352)
+    if number == 3:
+        assert c.alpha == 20.0
+        assert c.k_rate == pytest.approx(math.sqrt(20 * 0.04352), abs=5e-4)
+    else:
+        assert (c.alpha, c.k_rate) == (1000.0, 6.6)
+    assert m.initial_state.load_velocity_mps == (0.0, 0.0, 0.0)
+    assert m.initial_state.attitude == (1.0, 0.0, 0.0, 0.0)
+    assert m.initial_state.body_rate_radps == (0.0, 0.0, 0.0)
+
+
+def test_scenario_1_initial_conditions() -> None:
+    m = load_mission_file(scenario_path(1))
+    assert isinstance(m.reference, HoverReference)
+    assert m.reference.position_m == (0.0, 0.0, 2.0)
+    assert m.initial_state.load_position_m == (0.0, 0.0, 1.0)
+    r = (math.sin(1.56) * math.cos(math.pi / 4), math.sin(1.56) * math.sin(math.pi / 4),
+         -math.cos(1.56))
+    assert m.initial_state.cable_direction == pytest.approx(r, abs=1e-12)
+    assert m.initial_state.cable_angular_velocity_radps == (0.0, 0.2, 0.0)  # as printed
+    assert m.sim.duration_s == 20.0
+
+
+def test_scenario_2_waypoints() -> None:
+    m = load_mission_file(scenario_path(2))
+    ref = m.reference
+    assert isinstance(ref, WaypointsReference)
+    # the paper's per-axis lists x_d = [0, 20, -1], y_d = [0, 10, 1], z_d = [3, 5, 10]
+    assert ref.waypoints_m == ((0.0, 0.0, 3.0), (20.0, 10.0, 5.0), (-1.0, 1.0, 10.0))
+    assert (ref.arrival_tolerance_m, ref.speed_tolerance_mps) == (0.1, 0.1)
+    assert m.initial_state.load_position_m == (0.0, 0.0, 1.0)
+    assert m.initial_state.cable_direction == (0.0, 0.0, -1.0)
+    assert m.initial_state.cable_angular_velocity_radps == (0.0, 0.0, 0.0)
+    assert m.sim.duration_s == 60.0
+
+
+def test_scenario_3_path() -> None:
+    m = load_mission_file(scenario_path(3))
+    ref = m.reference
+    assert isinstance(ref, PathReference)
+    assert ref.start_m == (0.0, 0.0, 0.0)
+    assert ref.final_m == (15.0, -10.0, 3.0)
+    assert ref.safety_altitudes_m == (12.0,)
+    assert ref.safety_fractions == pytest.approx((7 / 15,), abs=1e-12)
+    assert ref.spline == "not-a-knot"
+    assert (ref.timing.profile, ref.timing.speed_mps) == ("constant-speed", 0.1)
+    assert m.initial_state.load_position_m == (0.0, -1.0, -2.0)
+    assert m.initial_state.cable_direction == (0.0, 0.0, -1.0)
+    # ERRATA: the path (sqrt(15^2 + 10^2) / 0.1 s) then 60 s of hover
+    assert m.sim.duration_s == pytest.approx(math.sqrt(325) / 0.1 + 60.0, rel=1e-12)
+
+
+def test_scenarios_are_package_data() -> None:
+    import slungcli
+
+    package = Path(slungcli.__file__).resolve().parent
+    for number in (1, 2, 3):
+        path = scenario_path(number).resolve()
+        assert path.is_file()
+        assert package in path.parents
+    with pytest.raises(MissionError, match="no such scenario"):
+        scenario_path(9)
+
+
+def test_bad_files_through_a_real_subprocess(missions_dir: Path, tmp_path: Path,
+                                             run_slung) -> None:
+    """Representative bad inputs through the real `slung` command (one subprocess each)."""
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(bytes(range(256)))
+    cases = [(missions_dir / "bad_syntax.yaml", "line 4, column 22"),
+             (missions_dir / "bad_unknown_key.yaml", "did you mean 'vehicle'"),
+             (missions_dir / "bad_gain_sign.yaml", "controller.k_swing"),
+             (binary, "not a text file"),
+             (tmp_path / "missing.yaml", "no such file"),
+             (tmp_path, "folder")]
+    for path, words in cases:
+        code, out, err = run_slung("plan", path)
+        assert code == 2, (path, out, err)
+        assert out == ""
+        assert "Traceback" not in err
+        assert len(err.splitlines()) == 1, err
+        assert str(path) in err and words in err, err
