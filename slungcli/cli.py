@@ -71,6 +71,14 @@ def write_atomic(path: Path, data: bytes) -> None:
         raise
 
 
+def console(to_stderr: bool = False):
+    """A rich console; wide enough for the tables when the output is a file or a pipe."""
+    from rich.console import Console
+
+    stream = sys.stderr if to_stderr else sys.stdout
+    return Console(stderr=to_stderr, width=None if stream.isatty() else 120)
+
+
 def check_folder(path: Path) -> None:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
@@ -160,9 +168,7 @@ def plan(
         doc = {"mission": m.name, **summary.to_json()}
         print(json.dumps(doc, indent=2, allow_nan=False))
     else:
-        from rich.console import Console
-
-        Console().print(plan_report.plan_table(m, summary))
+        console().print(plan_report.plan_table(m, summary))
     for path, data in files:
         write_atomic(path, data)
         if not as_json:
@@ -328,7 +334,6 @@ def check(
         }
         print(json.dumps(doc, indent=2, allow_nan=False))
     else:
-        from rich.console import Console
         from rich.table import Table
 
         table = Table(title=f"slung check: {m.name}, hover at "
@@ -345,15 +350,186 @@ def check(
             style = "red" if lam.real >= -stability.STABLE_MARGIN else None
             table.add_row(text, f"{mode.frequency_radps:.4f}", f"{mode.damping_ratio:.3f}",
                           f"{mode.swing_share:.2f}", style=style)
-        console = Console()
-        console.print(table)
-        console.print(f"swing mode: {swing.frequency_radps:.3f} rad/s, damping ratio "
+        out = console()
+        out.print(table)
+        out.print(f"swing mode: {swing.frequency_radps:.3f} rad/s, damping ratio "
                       f"{swing.damping_ratio:.3f} (pendulum sqrt(g/l) = "
                       f"{(m.vehicle.gravity_mps2 / m.vehicle.cable_length_m) ** 0.5:.3f} rad/s)")
-        console.print(f"verdict: [bold]{verdict}[/bold] (largest real part "
+        out.print(f"verdict: [bold]{verdict}[/bold] (largest real part "
                       f"{report.max_real_part:+.4g} 1/s)")
     if not report.stable:
         raise typer.Exit(EXIT_FAILED)
+
+
+# ---------------------------------------------------------------------------------------------
+# slung analyze
+
+# the topics the metrics read (the 3D scene and the transforms are for viewers only)
+ANALYZE_TOPICS = ("/load", "/cable", "/quad", "/control", "/reference", "/events")
+
+
+def _read_log(path: Path):
+    from slungcli.runlog import LogError, read_run
+
+    if not path.exists():
+        fail(f"{path}: no such file")
+    if path.is_dir():
+        fail(f"{path}: is a folder, not a log")
+    try:
+        with path.open("rb") as handle:
+            return read_run(handle, topics=ANALYZE_TOPICS)
+    except LogError as exc:
+        fail(f"{path}: {exc}")
+    except OSError as exc:
+        fail(f"{path}: cannot read: {exc.strerror}")
+
+
+@app.command()
+def analyze(
+    runs: Annotated[list[Path], typer.Argument(
+        help="Log(s) written by `slung sim`. Two or more: compare them.", show_default=False)],
+    json_out: Annotated[str | None, typer.Option(
+        "--json", help="Write every metric, the limits and the verdict as JSON to FILE "
+        "(- for stdout).", show_default=False, metavar="FILE")] = None,
+    junit: Annotated[Path | None, typer.Option(
+        help="Write a JUnit XML report, one test case per criterion.", show_default=False,
+        metavar="FILE.xml")] = None,
+    plots: Annotated[Path | None, typer.Option(
+        help="Write PNG figures into this folder.", show_default=False, metavar="DIR")] = None,
+    criteria_file: Annotated[Path | None, typer.Option(
+        "--criteria", help="YAML file of limits: `metric.name: {max: V}` (over the mission's).",
+        show_default=False, metavar="FILE.yaml")] = None,
+    max_limits: Annotated[list[str] | None, typer.Option(
+        "--max", help="Upper limit NAME=VALUE on a metric (repeatable; over --criteria).",
+        show_default=False, metavar="NAME=VALUE")] = None,
+    min_limits: Annotated[list[str] | None, typer.Option(
+        "--min", help="Lower limit NAME=VALUE on a metric (repeatable).", show_default=False,
+        metavar="NAME=VALUE")] = None,
+    residual_window: Annotated[float, typer.Option(
+        help="Residual swing: the peak over the last this many seconds.")] = 5.0,
+    swing_threshold: Annotated[float, typer.Option(
+        help="Swing settling threshold, deg.")] = 2.0,
+    tolerance: Annotated[float, typer.Option(
+        help="Tracking settling tolerance on the load position error, m.")] = 0.05,
+    list_metrics: Annotated[bool, typer.Option(
+        "--list-metrics", help="Print every metric name with its unit and meaning, and exit.")
+    ] = False,
+) -> None:
+    """Swing decay, cable tension, thrust, tracking error of a run; pass/fail against limits.
+
+    Limits come from the mission's `criteria`, then --criteria, then --max/--min (the later
+    wins). Exit 0 when every criterion passes, 1 when any fails (a diverged run always fails),
+    2 for bad input.
+    """
+    from slungcli import analysis, report
+
+    if list_metrics:
+        for name in analysis.metric_names():
+            info = analysis.metric_info(name)
+            print(f"{name:<34} {info.unit if info else '':<8} {info.description if info else ''}")
+        return
+    for value, flag in ((residual_window, "--residual-window"),
+                        (swing_threshold, "--swing-threshold"), (tolerance, "--tolerance")):
+        if not (math.isfinite(value) and value > 0):
+            fail(f"{flag}: must be a positive number, got {value:g}")
+    for path, suffix, flag in ((junit, ".xml", "--junit"),):
+        if path is not None:
+            if path.suffix.lower() != suffix:
+                fail(f"{path}: {flag} must end in {suffix}")
+            check_folder(path)
+    if json_out not in (None, "-"):
+        check_folder(Path(json_out))
+    if plots is not None and plots.exists() and not plots.is_dir():
+        fail(f"{plots}: --plots must be a folder")
+    try:
+        cli_criteria = report.parse_limit_options(max_limits or (), min_limits or ())
+        file_criteria = {}
+        if criteria_file is not None:
+            if not criteria_file.is_file():
+                fail(f"{criteria_file}: no such file")
+            file_criteria = report.parse_criteria_yaml(
+                criteria_file.read_text(encoding="utf-8"), str(criteria_file))
+    except report.CriteriaError as exc:
+        fail(str(exc))
+    records = [_read_log(path) for path in runs]
+    overrides = {"residual_window_s": residual_window, "swing_threshold_deg": swing_threshold,
+                 "tracking_tolerance_m": tolerance}
+    results = []
+    for path, record in zip(runs, records, strict=True):
+        params = analysis.params_from_mission(record.mission_json, **overrides)
+        metrics = analysis.compute_metrics(record, params)
+        try:
+            criteria = report.merge_criteria(
+                report.criteria_from_mission(record.mission_json, f"{path} (mission criteria)"),
+                file_criteria, cli_criteria)
+        except report.CriteriaError as exc:
+            fail(str(exc))
+        verdict = report.evaluate(metrics, criteria, record.metadata)
+        results.append((path, record, params, metrics, criteria, verdict))
+    out = console(to_stderr=json_out == "-")
+    if len(results) == 1:
+        path, record, params, metrics, criteria, verdict = results[0]
+        out.print(report.render_report(metrics, verdict, record.metadata))
+        document = report.analysis_document(metrics, criteria, verdict, record.metadata,
+                                            source=str(path), params=params)
+        xml = report.junit_xml(verdict, record.metadata)
+    else:
+        labels = _labels(runs)
+        metrics_list = [r[3] for r in results]
+        verdicts = [r[5] for r in results]
+        missions = [r[1].mission_json for r in results]
+        out.print(report.comparison_table(metrics_list, labels, verdicts=verdicts))
+        differences = report.mission_differences(missions)
+        out.print(report.mission_diff_table(differences, labels))
+        for label, verdict in zip(labels, verdicts, strict=True):
+            out.print(f"{label}: {report.verdict_line(verdict)}")
+        document = report.comparison_document(
+            metrics_list, labels, missions=missions, metadatas=[r[1].metadata for r in results],
+            verdicts=verdicts)
+        xml = "\n".join(report.junit_xml(v, r[1].metadata) for r, v in
+                        zip(results, verdicts, strict=True)) if junit else ""
+    if json_out is not None:
+        text = report.to_json(document)
+        if json_out == "-":
+            sys.stdout.write(text)
+        else:
+            write_atomic(Path(json_out), text.encode())
+    if junit is not None:
+        if len(results) > 1:
+            xml = _merge_junit([report.junit_xml(r[5], r[1].metadata) for r in results])
+        write_atomic(junit, xml.encode())
+    if plots is not None:
+        from slungcli import plots as figures
+
+        plots.mkdir(parents=True, exist_ok=True)
+        if len(results) == 1:
+            path, record, params, metrics, _, verdict = results[0]
+            written = figures.write_plots(record, metrics, plots, params=params,
+                                          verdict=report.verdict_line(verdict))
+        else:
+            written = figures.write_comparison_plots(records, _labels(runs), plots,
+                                                     params=[r[2] for r in results])
+        stderr(f"wrote {len(written)} figures to {plots}")
+    if not all(r[5].passed for r in results):
+        raise typer.Exit(EXIT_FAILED)
+
+
+def _labels(paths: list[Path]) -> list[str]:
+    """Short distinct names for compared runs: the file stems, or the paths if stems repeat."""
+    stems = [p.stem for p in paths]
+    return stems if len(set(stems)) == len(stems) else [str(p) for p in paths]
+
+
+def _merge_junit(documents: list[str]) -> str:
+    """One <testsuites> document from several single-run JUnit reports."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.Element("testsuites")
+    for text in documents:
+        tree = ET.fromstring(text)
+        suites = [tree] if tree.tag == "testsuite" else list(tree)
+        root.extend(suites)
+    return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
 
 
 # ---------------------------------------------------------------------------------------------

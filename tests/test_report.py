@@ -1,0 +1,312 @@
+"""Criteria parsing and merging, the verdict, and the table / JSON / JUnit / comparison outputs."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import xml.etree.ElementTree as ET
+
+import pytest
+from rich.console import Console
+from synthetic_runs import mission_json, waypoint_run
+
+from slungcli.analysis import METRICS, AnalysisParams, compute_metrics, params_from_mission
+from slungcli.report import (
+    STATUS_CRITERION,
+    CriteriaError,
+    Limit,
+    analysis_document,
+    comparison_document,
+    comparison_table,
+    criteria_from_mission,
+    evaluate,
+    junit_xml,
+    merge_criteria,
+    metrics_table,
+    mission_diff_table,
+    mission_differences,
+    parse_criteria,
+    parse_criteria_yaml,
+    parse_limit_options,
+    render_report,
+    to_json,
+    verdict_line,
+)
+
+METRICS_OK = {"tracking.final_m": 0.004, "swing.settling_time_s": 3.2, "tension.min_n": 0.5,
+              "swing.damping_ratio": None, "tension.slack_count": 0}
+META = {"mission": "scenario-2", "version": "0.1.0", "status": "ok"}
+
+
+def render(renderable) -> str:
+    console = Console(file=io.StringIO(), width=140, color_system=None)
+    console.print(renderable)
+    return console.file.getvalue()
+
+
+# ---------------------------------------------------------------------------------------------
+# Parsing
+
+
+def test_parse_criteria_mapping_form():
+    c = parse_criteria({"tracking.final_m": {"max": 0.01},
+                        "thrust.max_to_hover": {"min": 1, "max": 2.5}}, "mission")
+    assert c["tracking.final_m"] == Limit("tracking.final_m", None, 0.01, "", "mission")
+    assert c["thrust.max_to_hover"].min == 1.0 and c["thrust.max_to_hover"].max == 2.5
+    assert parse_criteria(None) == {} and parse_criteria({}) == {}
+    assert "tracking.waypoint_2_arrival_s" in parse_criteria(
+        {"tracking.waypoint_2_arrival_s": {"max": 30}})
+
+
+def test_unknown_metric_names_the_nearest_and_lists_the_valid_names():
+    with pytest.raises(CriteriaError) as err:
+        parse_criteria({"tracking.finl_m": {"max": 0.01}}, "limits.yaml")
+    message = str(err.value)
+    assert isinstance(err.value, ValueError)
+    assert "\n" not in message
+    assert message.startswith("limits.yaml: unknown metric 'tracking.finl_m'")
+    assert "did you mean 'tracking.final_m'?" in message
+    for m in METRICS:
+        assert m.name in message
+    assert "tracking.waypoint_<k>_arrival_s" in message
+
+
+@pytest.mark.parametrize(("data", "fragment"), [
+    (["tracking.final_m"], "must be a mapping"),
+    ({"tracking.final_m": 0.01}, "must be a mapping with 'max' and / or 'min'"),
+    ({"tracking.final_m": {}}, "must be a mapping with 'max'"),
+    ({"tracking.final_m": {"maximum": 0.01}}, "unknown limit key 'maximum'"),
+    ({"tracking.final_m": {"max": "small"}}, "must be a number"),
+    ({"tracking.final_m": {"max": True}}, "must be a number"),
+    ({"tracking.final_m": {"max": math.nan}}, "finite"),
+    ({"tracking.final_m": {"min": 2, "max": 1}}, "min 2 is above max 1"),
+    ({"max": {"tracking.final_m": 0.01}}, "unknown metric 'max'"),  # the flat form is refused
+    ({STATUS_CRITERION: {"max": 1}}, "always checked"),
+    ({3: {"max": 1}}, "must be strings"),
+])
+def test_parser_is_strict(data, fragment):
+    with pytest.raises(CriteriaError, match=None) as err:
+        parse_criteria(data, "f.yaml")
+    assert fragment in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_criteria_yaml_file_with_or_without_a_criteria_key():
+    plain = parse_criteria_yaml("tracking.final_m: {max: 0.01}\n", "a.yaml")
+    nested = parse_criteria_yaml("criteria:\n  tracking.final_m:\n    max: 0.01\n", "b.yaml")
+    assert plain["tracking.final_m"].max == nested["tracking.final_m"].max == 0.01
+    assert nested["tracking.final_m"].max_source == "b.yaml"
+    assert parse_criteria_yaml("", "empty.yaml") == {}
+    with pytest.raises(CriteriaError, match=r"c\.yaml: not valid YAML"):
+        parse_criteria_yaml("a: [1, 2\n", "c.yaml")
+
+
+def test_limit_options():
+    c = parse_limit_options(["tracking.final_m=0.01", "swing.peak_deg = 30"],
+                            ["tension.min_n=0"])
+    assert c["tracking.final_m"].max == 0.01
+    assert c["swing.peak_deg"].max == 30.0
+    assert c["tension.min_n"].min == 0.0 and c["tension.min_n"].min_source == "command line"
+    assert parse_limit_options(["tracking.final_m=1", "tracking.final_m=2"])[
+        "tracking.final_m"].max == 2.0  # the later one wins
+    for bad, fragment in (("tracking.final_m", "expected NAME=VALUE"),
+                          ("tracking.final_m=", "expected NAME=VALUE"),
+                          ("tracking.final_m=abc", "'abc' is not a number"),
+                          ("tracking.final_m=inf", "finite"),
+                          ("swing.peek_deg=3", "did you mean 'swing.peak_deg'?")):
+        with pytest.raises(CriteriaError) as err:
+            parse_limit_options([bad])
+        assert fragment in str(err.value)
+    with pytest.raises(CriteriaError, match="min 3 is above max 1"):
+        parse_limit_options(["swing.peak_deg=1"], ["swing.peak_deg=3"])
+
+
+def test_merge_order_command_line_over_file_over_mission():
+    mission = parse_criteria({"tracking.final_m": {"max": 0.1, "min": 0.0},
+                              "swing.peak_deg": {"max": 40}}, "mission")
+    file = parse_criteria({"tracking.final_m": {"max": 0.05}, "tension.min_n": {"min": 0.1}},
+                          "limits.yaml")
+    cli = parse_limit_options(["tracking.final_m=0.02"])
+    merged = merge_criteria(mission, file, cli)
+    final = merged["tracking.final_m"]
+    assert (final.max, final.max_source) == (0.02, "command line")
+    assert (final.min, final.min_source) == (0.0, "mission")  # the other bound is kept
+    assert merged["swing.peak_deg"].max == 40 and merged["tension.min_n"].min == 0.1
+    # the reverse order gives the mission's limit
+    assert merge_criteria(cli, file, mission)["tracking.final_m"].max == 0.1
+    with pytest.raises(CriteriaError, match="above max"):
+        merge_criteria(mission, parse_limit_options([], ["tracking.final_m=0.5"]))
+
+
+def test_criteria_from_the_stored_mission():
+    c = criteria_from_mission(mission_json(criteria={"swing.settling_time_s": {"max": 4}}))
+    assert c["swing.settling_time_s"].max == 4 and c["swing.settling_time_s"].max_source == \
+        "mission"
+    assert criteria_from_mission("") == {}
+    with pytest.raises(CriteriaError, match="unknown metric"):
+        criteria_from_mission(json.dumps({"criteria": {"max_final_position_error_m": 0.05}}))
+
+
+# ---------------------------------------------------------------------------------------------
+# Verdict
+
+
+def test_limits_are_inclusive_and_failures_say_why():
+    c = parse_criteria({"tracking.final_m": {"max": 0.004}, "tension.min_n": {"min": 0.6}})
+    v = evaluate(METRICS_OK, c, META)
+    results = {r.name: r for r in v.results}
+    assert results["tracking.final_m"].passed  # equal to the limit passes
+    assert not results["tension.min_n"].passed
+    assert "tension.min_n = 0.5 N < min 0.6 N" in results["tension.min_n"].message
+    assert not v.passed and [r.name for r in v.failures] == ["tension.min_n"]
+    assert verdict_line(v).startswith("FAIL: 1 of 3 criteria failed: tension.min_n")
+
+
+def test_a_none_metric_fails_and_says_why():
+    v = evaluate(METRICS_OK, parse_criteria({"swing.damping_ratio": {"min": 0.1}}), META)
+    (result,) = [r for r in v.results if r.name == "swing.damping_ratio"]
+    assert not result.passed and not v.passed
+    assert "not defined for this run" in result.message
+    assert "fewer than 3 decaying swing peaks" in result.message
+
+
+def test_a_waypoint_the_run_lacks_fails():
+    v = evaluate(METRICS_OK, parse_criteria({"tracking.waypoint_4_arrival_s": {"max": 50}}), META)
+    assert not v.passed
+    assert "waypoint 4 was never reached" in v.failures[0].message
+
+
+def test_a_diverged_run_fails_regardless():
+    c = parse_criteria({"tracking.final_m": {"max": 1.0}})
+    v = evaluate(METRICS_OK, c, {**META, "status": "diverged"})
+    assert not v.passed
+    assert [r.name for r in v.failures] == [STATUS_CRITERION]
+    assert "diverged" in verdict_line(v)
+    ok = evaluate(METRICS_OK, {}, META)
+    assert ok.passed and [r.name for r in ok.results] == [STATUS_CRITERION]
+    assert evaluate(METRICS_OK, {}, {}).passed  # no status recorded: not diverged
+
+
+# ---------------------------------------------------------------------------------------------
+# Outputs
+
+
+def test_table_groups_by_heading_and_shows_limits_and_results():
+    c = parse_criteria({"tracking.final_m": {"max": 0.01}, "tension.min_n": {"min": 0.6}})
+    text = render(render_report(METRICS_OK, evaluate(METRICS_OK, c, META), META))
+    assert "slung analyze: scenario-2" in text
+    lines = text.splitlines()
+    order = [next(i for i, line in enumerate(lines) if heading in line)
+             for heading in ("Run", "Swing", "Cable tension", "Tracking")]
+    assert order == sorted(order)
+    final_row = next(line for line in lines if "tracking.final_m" in line)
+    assert "0.004" in final_row and "<= 0.01" in final_row and "PASS" in final_row
+    min_row = next(line for line in lines if "tension.min_n" in line)
+    assert ">= 0.6" in min_row and "FAIL" in min_row
+    assert "n/a" in next(line for line in lines if "swing.damping_ratio" in line)
+    assert lines[-1].startswith("FAIL: 1 of 3 criteria failed")
+    assert "Thrust and attitude" not in text  # no rows, no heading
+    assert "Result" in render(metrics_table(METRICS_OK))
+
+
+def test_json_document_round_trips_and_has_no_nan():
+    metrics = {**METRICS_OK, "tension.max_n": math.nan}
+    c = parse_criteria({"tracking.final_m": {"max": 0.01}})
+    v = evaluate(metrics, c, META)
+    doc = analysis_document(metrics, c, v, META, source="run.mcap",
+                            params=AnalysisParams(load_mass_kg=0.146))
+    text = to_json(doc)
+    assert "NaN" not in text
+    back = json.loads(text)
+    assert back["metrics"]["tension.max_n"] is None
+    assert back["metrics"]["tracking.final_m"] == 0.004
+    assert back["verdict"] == "pass" and back["passed"] is True
+    assert back["run"] == {"mission": "scenario-2", "slung_version": "0.1.0", "status": "ok",
+                           "source": "run.mcap", "metadata": META}
+    assert back["limits"]["tracking.final_m"] == {"min": None, "max": 0.01, "min_source": None,
+                                                  "max_source": "criteria"}
+    assert [r["name"] for r in back["criteria"]] == [STATUS_CRITERION, "tracking.final_m"]
+    assert back["units"]["tracking.final_m"] == "m"
+    assert back["parameters"]["load_mass_kg"] == 0.146
+    assert back["parameters"]["swing_threshold_deg"] == 2.0
+    # the round trip is exact: the document is plain JSON data already
+    assert json.loads(to_json(back)) == back
+    assert back == json.loads(json.dumps(doc))
+    with pytest.raises(ValueError):
+        to_json({"x": math.inf})
+
+
+def test_junit_has_one_case_per_criterion_and_parses():
+    c = parse_criteria({"tracking.final_m": {"max": 0.001}, "swing.settling_time_s": {"max": 4},
+                        "swing.damping_ratio": {"min": 0.1}})
+    v = evaluate(METRICS_OK, c, META)
+    xml = junit_xml(v, META)
+    root = ET.fromstring(xml.encode())
+    assert root.tag == "testsuites"
+    (suite,) = root.findall("testsuite")
+    cases = suite.findall("testcase")
+    assert [case.get("name") for case in cases] == [STATUS_CRITERION, "tracking.final_m",
+                                                    "swing.settling_time_s",
+                                                    "swing.damping_ratio"]
+    assert suite.get("tests") == "4" and suite.get("failures") == "2"
+    assert root.get("tests") == "4" and root.get("failures") == "2"
+    failed = {case.get("name"): case.find("failure") for case in cases}
+    assert failed["swing.settling_time_s"] is None and failed[STATUS_CRITERION] is None
+    assert "> max 0.001 m" in failed["tracking.final_m"].get("message")
+    assert "not defined" in failed["swing.damping_ratio"].get("message")
+    assert all(case.get("classname") == "slung.scenario-2" for case in cases)
+
+
+def test_junit_escapes_markup_in_messages():
+    v = evaluate({"tracking.final_m": 0.5}, parse_criteria({"tracking.final_m": {"max": 0.1}}),
+                 {"mission": "a<b>&\"c\"", "status": "ok"})
+    root = ET.fromstring(junit_xml(v, {"mission": "a<b>&\"c\""}).encode())
+    assert root.find("testsuite").get("name") == 'slung analyze a<b>&"c"'
+
+
+# ---------------------------------------------------------------------------------------------
+# Comparison
+
+
+def test_mission_differences_flatten_and_list_changed_keys():
+    a = {"name": "s2", "controller": {"k_swing": -2.0, "kp": [-1.75, -1.75, -4.0]},
+         "vehicle": {"load_mass_kg": 0.146}}
+    b = {"name": "s2", "controller": {"k_swing": -3.0, "kp": [-1.75, -1.75, -4.0]},
+         "vehicle": {"load_mass_kg": 0.146, "extra": 1}}
+    diffs = mission_differences([json.dumps(a), b])
+    assert diffs == [("controller.k_swing", [-2.0, -3.0]), ("vehicle.extra", [None, 1])]
+    assert mission_differences([a, a]) == []
+    text = render(mission_diff_table(diffs, ["A", "B"]))
+    assert "controller.k_swing" in text and "(absent)" in text
+
+
+def test_comparison_table_and_document():
+    a = {"swing.settling_time_s": 3.0, "tracking.final_m": 0.01, "tension.slack_count": 2,
+         "swing.damping_ratio": None}
+    b = {"swing.settling_time_s": 4.5, "tracking.final_m": 0.008, "tension.slack_count": 0,
+         "swing.damping_ratio": 0.2}
+    text = render(comparison_table([a, b], ["A", "B"]))
+    row = next(line for line in text.splitlines() if "swing.settling_time_s" in line)
+    assert "3" in row and "4.5" in row and "+1.5" in row
+    assert "B - A" in text
+    doc = comparison_document([a, b], ["A", "B"], missions=[{"k": 1}, {"k": 2}],
+                              metadatas=[META, META])
+    back = json.loads(to_json(doc))
+    assert back["differences"]["B - A"]["swing.settling_time_s"] == pytest.approx(1.5)
+    assert back["differences"]["B - A"]["tension.slack_count"] == -2
+    assert back["differences"]["B - A"]["swing.damping_ratio"] is None
+    assert back["mission_differences"] == [{"key": "k", "values": [1, 2]}]
+    assert [r["label"] for r in back["runs"]] == ["A", "B"]
+
+
+def test_whole_chain_on_a_synthetic_waypoint_run():
+    rec = waypoint_run()
+    m = compute_metrics(rec, params_from_mission(rec.mission_json))
+    c = merge_criteria(criteria_from_mission(rec.mission_json),
+                       parse_limit_options(["swing.settling_time_s=4"]))
+    v = evaluate(m, c, rec.metadata)
+    assert not v.passed  # the synthetic swing settles after 36 s
+    doc = json.loads(to_json(analysis_document(m, c, v, rec.metadata)))
+    assert set(doc["metrics"]) == set(m)
+    ET.fromstring(junit_xml(v, rec.metadata).encode())
