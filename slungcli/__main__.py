@@ -1,3 +1,3 @@
-from slungcli.cli import main
+from slungcli.cli import entry
 
-main()
+entry()

@@ -569,5 +569,29 @@ def main() -> None:
         sys.exit(130)
 
 
+def entry() -> None:
+    """The console script: `main`, then leave without the interpreter's teardown.
+
+    Tearing down numpy, scipy and matplotlib modules costs ~0.2 s per run, which CI jobs that run
+    many missions pay for nothing; the garbage collector has no cycles worth chasing here either.
+    Output is flushed and files are closed (renamed into place) before this point.
+    """
+    import gc
+
+    gc.disable()
+    code = 0
+    try:
+        main()
+    except SystemExit as exc:
+        if isinstance(exc.code, str):
+            stderr(exc.code)
+            code = 1
+        else:
+            code = exc.code or 0
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
     main()

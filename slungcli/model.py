@@ -33,7 +33,7 @@ N_PARAMS = 19
 
 @dataclass(frozen=True)
 class Parameters:
-    """The numbers the kernels need, as one float64 vector (numba takes arrays, not objects)."""
+    """The numbers the kernels need, as one float64 vector (the C kernel takes arrays)."""
 
     vector: np.ndarray
 

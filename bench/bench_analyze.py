@@ -1,0 +1,139 @@
+"""Speed of `slung analyze` on the scenario-3 log (issue 4, "Speed").
+
+Targets: the whole command without plots at most 0.5 s; with all plots (`--plots DIR`) at most
+5 s. Each figure is the best of N runs of the command as a subprocess after one warm-up. When the
+command does not exist yet (`slung analyze --help` exits non-zero) this says so ("analyze: not
+available yet") instead of failing. Either way it then times the library functions the command
+uses (reading the log, the metrics, the plots) in process, to show where the time goes.
+
+    python bench/bench_analyze.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parent
+BUILD = BENCH / "build"
+sys.path.insert(0, str(BENCH))
+sys.path.insert(0, str(BENCH.parent))
+
+from bench_sim import Figure, best_of, slung_bin  # noqa: E402  (bench/ is not a package)
+
+TARGET_TABLE_S = 0.5
+TARGET_PLOTS_S = 5.0
+
+
+def analyze_available() -> bool:
+    proc = subprocess.run([slung_bin(), "analyze", "--help"], capture_output=True, text=True)
+    return proc.returncode == 0
+
+
+def scenario_log() -> Path:
+    """The scenario-3 log, written afresh by `slung sim` into bench/build/ (the format may
+    have changed since the last run)."""
+    BUILD.mkdir(exist_ok=True)
+    log = BUILD / "scenario-3-analyze.mcap"
+    subprocess.run([slung_bin(), "sim", "--scenario", "3", "-o", str(log), "--quiet"],
+                   check=True, capture_output=True)
+    return log
+
+
+def time_command(argv: list[str]) -> float:
+    """Wall time of one run; exit 0 (all criteria pass) and 1 (one fails) are both results."""
+    t0 = time.perf_counter()
+    proc = subprocess.run(argv, capture_output=True, text=True, env=dict(os.environ))
+    elapsed = time.perf_counter() - t0
+    if proc.returncode not in (0, 1):
+        raise RuntimeError(f"{' '.join(argv)}: exit {proc.returncode}: {proc.stderr.strip()}")
+    return elapsed
+
+
+def command_figures(log: Path, repeats: int, plot_repeats: int) -> list[Figure]:
+    argv = [slung_bin(), "analyze", str(log)]
+    time_command(argv)  # warm-up
+    table_s = min(time_command(argv) for _ in range(repeats))
+    print(f"  slung analyze LOG: {table_s:.3f} s (best of {repeats} after 1 warm-up)")
+    plots = Path(tempfile.mkdtemp(prefix="plots-", dir=BUILD))
+    try:
+        argv_plots = [*argv, "--plots", str(plots)]
+        time_command(argv_plots)
+        plots_s = min(time_command(argv_plots) for _ in range(plot_repeats))
+        n_png = len(list(plots.glob("*.png")))
+    finally:
+        shutil.rmtree(plots, ignore_errors=True)
+    print(f"  slung analyze LOG --plots DIR: {plots_s:.3f} s (best of {plot_repeats} after 1 "
+          f"warm-up), {n_png} PNG files")
+    return [Figure(f"analyze, whole command, no plots (best of {repeats})", table_s,
+                   TARGET_TABLE_S),
+            Figure(f"analyze --plots, whole command (best of {plot_repeats})", plots_s,
+                   TARGET_PLOTS_S, note=f"{n_png} PNGs")]
+
+
+def library_breakdown(log: Path) -> None:
+    """In-process times of the parts of analyze: read the topics, compute, plot."""
+    try:
+        from slungcli import analysis, runlog
+
+        data = log.read_bytes()
+        topics = list(getattr(runlog, "READ_TOPICS", ()) or []) or None
+        t0 = time.perf_counter()
+        import mcap.reader  # noqa: F401
+
+        import_s = time.perf_counter() - t0
+        read_s, record = best_of(lambda: runlog.read_run(io.BytesIO(data), topics), 2, 0)
+        print(f"  in process: runlog.read_run (topics {topics}): {read_s:.3f} s (best of 2; "
+              f"importing mcap took {import_s:.3f} s)")
+        params = analysis.params_from_mission(record.mission_json)
+        metrics_s, metrics = best_of(lambda: analysis.compute_metrics(record, params), 3)
+        print(f"  in process: analysis.compute_metrics: {metrics_s:.3f} s (best of 3)")
+        from slungcli import plots
+
+        folder = Path(tempfile.mkdtemp(prefix="plots-", dir=BUILD))
+        try:
+            t0 = time.perf_counter()
+            plots.write_plots(record, metrics, folder)
+            plots_s = time.perf_counter() - t0
+            n_png = len(list(folder.glob("*.png")))
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+        print(f"  in process: plots.write_plots: {plots_s:.3f} s (one call, matplotlib import "
+              f"included), {n_png} PNG files")
+    except Exception as exc:  # the modules may still be changing: a breakdown, not a figure
+        print(f"  in-process breakdown skipped: {type(exc).__name__}: {exc}")
+
+
+def run(quick: bool = False) -> list[Figure]:
+    print("== slung analyze of the scenario-3 log")
+    log = scenario_log()
+    if not analyze_available():
+        print("  analyze: not available yet (`slung analyze --help` exits non-zero)")
+        library_breakdown(log)
+        return [Figure("analyze, whole command, no plots", None, TARGET_TABLE_S,
+                       note="not available yet"),
+                Figure("analyze --plots, whole command", None, TARGET_PLOTS_S,
+                       note="not available yet")]
+    figures = command_figures(log, 2 if quick else 3, 1)
+    library_breakdown(log)
+    return figures
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    args = parser.parse_args()
+    for f in run(args.quick):
+        print(f"{f.name}: {f.value} (target {f.target}) {f.verdict}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

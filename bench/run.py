@@ -1,0 +1,106 @@
+"""`make bench`: every speed figure of issues 3 and 4, then one table with the targets.
+
+Runs bench_sim.py (the `slung sim` process, the loop against C, the fallback, the log of the real
+run, where the time goes), bench_log.py (the log encoder on a synthetic record) and
+bench_analyze.py (`slung analyze`). Always exits 0: a missed target is a figure to act on, not a
+broken build. About a minute and a half on the 2-core machine; figures are best of N (N is in
+each name) and are pessimistic when other jobs load the machine (the load is printed).
+
+    python bench/run.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parent
+sys.path.insert(0, str(BENCH))
+sys.path.insert(0, str(BENCH.parent))
+
+import bench_analyze  # noqa: E402  (bench/ is not a package)
+import bench_sim  # noqa: E402
+from bench_sim import Figure  # noqa: E402
+
+
+def load_text() -> str:
+    try:
+        one, five, _ = os.getloadavg()
+    except OSError:
+        return "load unknown"
+    return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} cores"
+
+
+def log_figures() -> list[Figure]:
+    """bench_log.py as it is (its own synthetic record), without its slow json.dumps baseline."""
+    print("== the log encoder on bench_log.py's synthetic record")
+    proc = subprocess.run([sys.executable, str(BENCH / "bench_log.py"), "--no-baseline"],
+                          capture_output=True, text=True)
+    for line in proc.stdout.splitlines():
+        print(f"  {line}")
+    match = re.search(r"encode_run: ([0-9.]+) s", proc.stdout)
+    if match is None:
+        print(f"  bench_log.py failed (exit {proc.returncode}): {proc.stderr.strip()[-500:]}")
+        return [Figure("log: encode_run, synthetic record (bench_log.py)", None, 0.3,
+                       note="bench_log.py failed")]
+    return [Figure("log: encode_run, synthetic record (bench_log.py, best of 3)",
+                   float(match.group(1)), 0.3)]
+
+
+def format_value(f: Figure) -> str:
+    if f.value is None:
+        return "-"
+    if f.unit == "x":
+        return f"{f.value:.2f}x"
+    if f.unit == "":
+        return f"{f.value:.2g}"
+    return f"{f.value:.3f} s"
+
+
+def format_target(f: Figure) -> str:
+    if f.target is None:
+        return ""
+    if f.unit == "x":
+        return f"<= {f.target:g}x"
+    if f.unit == "":
+        return f"<= {f.target:g}"
+    return f"<= {f.target:g} s"
+
+
+def print_table(figures: list[Figure]) -> None:
+    width = max(len(f.name) for f in figures)
+    print()
+    print(f"{'figure':<{width}}  {'measured':>10}  {'target':>9}  result  note")
+    print("-" * (width + 40))
+    for f in figures:
+        print(f"{f.name:<{width}}  {format_value(f):>10}  {format_target(f):>9}  "
+              f"{f.verdict:<6}  {f.note}")
+    misses = [f for f in figures if f.verdict == "MISS"]
+    skipped = [f for f in figures if f.verdict == "SKIP"]
+    print(f"\n{sum(f.verdict == 'PASS' for f in figures)} PASS, {len(misses)} MISS, "
+          f"{len(skipped)} SKIP")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats (for a quick look)")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    print(f"slung benchmarks: Python {platform.python_version()} ({sys.executable}), "
+          f"{platform.machine()}; {load_text()}")
+    figures = bench_sim.run(quick=args.quick)
+    figures += log_figures()
+    figures += bench_analyze.run(quick=args.quick)
+    print(f"\n(done in {time.perf_counter() - t0:.0f} s; {load_text()})")
+    print_table(figures)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

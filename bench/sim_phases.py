@@ -1,0 +1,123 @@
+"""One `slung sim --scenario 3` in this process, with a timer around each phase (for bench_sim).
+
+Only the standard library is imported before the first timer, so the import phases are those
+of the real command. The imports that `slung sim` does lazily are done here one by one first,
+then the command runs through typer exactly as `slung` runs it, with timers wrapped around
+the functions it calls. Prints one JSON line: wall-clock marks and (phase, seconds) rows.
+
+    python bench/sim_phases.py OUT.mcap
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+T_ENTER = time.time()
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+SCENARIO = 3
+
+
+def main(out: str) -> None:
+    marks: list[tuple[str, float]] = []
+    last = [time.perf_counter()]
+
+    def mark(name: str) -> None:
+        now = time.perf_counter()
+        marks.append((name, now - last[0]))
+        last[0] = now
+
+    import typer
+
+    mark("import typer (its click, rich)")
+    from slungcli import cli
+
+    mark("import slungcli.cli")
+    import numpy  # noqa: F401
+
+    mark("import numpy")
+    try:
+        import numba  # noqa: F401
+
+        mark("import numba (with scipy's top level)")
+    except ImportError:
+        pass
+    from slungcli import mission  # noqa: F401
+
+    mark("import slungcli.mission (yaml)")
+    from slungcli import planner  # noqa: F401
+
+    mark("import slungcli.planner")
+    from slungcli import simulate
+
+    mark("import slungcli.simulate (model, control, kernel)")
+    from slungcli import runlog
+
+    mark("import slungcli.runlog (zstandard, formatter)")
+    from slungcli import stability
+
+    mark("import slungcli.stability")
+    try:
+        import typer._adapters
+
+        mark("import pydantic (typer 0.2x coerces options with it)")
+    except ImportError:
+        pass
+    del typer
+    timers: dict[str, float] = {}
+    entered: dict[str, float] = {}
+
+    def wrap(module, name: str, label: str) -> None:
+        original = getattr(module, name)
+
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            entered.setdefault(label, t0)
+            try:
+                return original(*args, **kwargs)
+            finally:
+                timers[label] = timers.get(label, 0.0) + time.perf_counter() - t0
+
+        setattr(module, name, timed)
+
+    load, check, ref, kern, total = ("mission load (YAML, validation)",
+                                     "stability check at hover",
+                                     "reference table (plan + evaluate at every step)",
+                                     "integration kernel (all chunks)", "simulate")
+    enc, write = "encode_run", "write file (atomic)"
+    wrap(cli, "load_mission", load)
+    wrap(stability, "check_hover", check)
+    wrap(simulate, "_reference_setup", ref)
+    wrap(simulate, "_run_rk4", kern)
+    wrap(simulate, "simulate", total)
+    wrap(runlog, "encode_run", enc)
+    wrap(cli, "write_atomic", write)
+    t_app = time.perf_counter()
+    cli.app(["sim", "--scenario", str(SCENARIO), "-o", out, "--quiet"], standalone_mode=False)
+    app_s = time.perf_counter() - t_app
+    t_app_done = time.time()
+    t = dict(timers)  # before the warm rerun below adds to them
+    # a second, warm encode splits the first call into its start-up and the encoding itself
+    record = simulate.simulate(cli.load_mission(None, SCENARIO)).record
+    t0 = time.perf_counter()
+    runlog.encode_run(record)
+    warm_encode = time.perf_counter() - t0
+    typer_s = entered[load] - t_app
+    rows = [*marks,
+            ("typer: option parsing before the command body", typer_s),
+            (load, t[load]), (check, t[check]), (ref, t[ref]), (kern, t[kern]),
+            ("record building (derived arrays, events, metadata)", t[total] - t[ref] - t[kern]),
+            ("encode_run: start-up (first call - warm call: numba, its cache)",
+             t[enc] - warm_encode),
+            ("encode_run: the encoding itself (a warm call)", warm_encode),
+            (write, t[write])]
+    accounted = typer_s + t[load] + t[check] + t[total] + t[enc] + t[write]
+    rows.append(("rest of the command (checks, warnings)", app_s - accounted))
+    print(json.dumps({"t_enter": T_ENTER, "t_app_done": t_app_done, "t_exit": time.time(),
+                      "rows": rows}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
