@@ -79,6 +79,12 @@ def console(to_stderr: bool = False):
     return Console(stderr=to_stderr, width=None if stream.isatty() else 120)
 
 
+def interrupted(output: Path) -> NoReturn:
+    """Ctrl-C: say so, write nothing under the final name, exit 130 like a shell would."""
+    stderr(f"slung: interrupted; {output} not written")
+    raise typer.Exit(130)
+
+
 def check_folder(path: Path) -> None:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
@@ -270,12 +276,18 @@ def sim(
 
         bar = Progress(TextColumn(f"[bold]{m.name}"), BarColumn(), TextColumn(
             "{task.percentage:>5.1f}%"), TimeRemainingColumn(), transient=True)
-        with bar:
-            task = bar.add_task("sim", total=1.0)
-            result = simulate.simulate(m, progress=lambda f: bar.update(task, completed=f),
-                                       mission_yaml=text)
+        try:
+            with bar:
+                task = bar.add_task("sim", total=1.0)
+                result = simulate.simulate(m, progress=lambda f: bar.update(task, completed=f),
+                                           mission_yaml=text)
+        except KeyboardInterrupt:
+            interrupted(out)
     else:
-        result = simulate.simulate(m, mission_yaml=text)
+        try:
+            result = simulate.simulate(m, mission_yaml=text)
+        except KeyboardInterrupt:
+            interrupted(out)
     record = result.record
     if pre_warnings:
         from dataclasses import replace as dc_replace
@@ -285,7 +297,10 @@ def sim(
         record = dc_replace(record, events=(Event(0.0, "warning", pre_warnings[0], "stability"),
                                             *record.events))
     data = runlog.encode_run(record)
-    write_atomic(out, data)
+    try:
+        write_atomic(out, data)
+    except KeyboardInterrupt:
+        interrupted(out)
     for warning in (*pre_warnings, *result.warnings):
         stderr(f"warning: {warning}")
     wall = time.perf_counter() - wall_start

@@ -431,8 +431,14 @@ def _run_dop853(mission, x0, p, n_steps, stride, mode, table, tolerances, traj, 
 
     control, plant_derivative = kernel.control, kernel.plant_derivative
 
+    stop_above = tolerances[T_STOP_ABOVE] != 0.0
+
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(x)
+        # the solver would go on integrating a blown-up state inside a segment: stop it here
+        status = _check_state(x, p, stop_above)
+        if status != ST_RUNNING:
+            raise _DivergedError(t, status)
         control(x, reference(t), p, u)
         plant_derivative(x, u[6], u[7], u[8], u[9], p, dx)
         return dx.copy()
@@ -474,13 +480,18 @@ def _run_dop853(mission, x0, p, n_steps, stride, mode, table, tolerances, traj, 
     status = ST_RUNNING
     sample(0, x)
     n_done = 1
-    # waypoint switching is checked at every sample; paths and hover go ~50 segments at once
-    segment = 1 if mode == MODE_WAYPOINTS else max(1, n_log // 50)
+    # waypoint switching is checked at every sample; paths and hover go up to 100 samples at once
+    segment = 1 if mode == MODE_WAYPOINTS else max(1, min(n_log // 50, 100))
     k = 0
+    stopped_at = None
     while k < n_log - 1 and status == ST_RUNNING:
         k_next = min(k + segment, n_log - 1)
-        sol = solve_ivp(rhs, (t_log[k], t_log[k_next]), x, method="DOP853", rtol=1e-11,
-                        atol=1e-12, t_eval=t_log[k + 1:k_next + 1])
+        try:
+            sol = solve_ivp(rhs, (t_log[k], t_log[k_next]), x, method="DOP853", rtol=1e-11,
+                            atol=1e-12, t_eval=t_log[k + 1:k_next + 1])
+        except _DivergedError as stop:
+            status, stopped_at = stop.status, stop.time_s
+            break
         if not sol.success:
             status = ST_NON_FINITE
             break
@@ -497,8 +508,18 @@ def _run_dop853(mission, x0, p, n_steps, stride, mode, table, tolerances, traj, 
         if progress is not None:
             progress(k / (n_log - 1))
     n = n_done
+    last_step = (n - 1) * stride
+    if stopped_at is not None:
+        last_step = max(last_step, math.floor(stopped_at / dt + 1e-9))
     return (log_x[:n], log_u[:n], log_ref[:n], log_phase[:n], log_tension[:n],
-            np.array(kernel_events, dtype=float).reshape(-1, 3), status, (n - 1) * stride)
+            np.array(kernel_events, dtype=float).reshape(-1, 3), status, last_step)
+
+
+class _DivergedError(Exception):
+    def __init__(self, time_s: float, status: int) -> None:
+        super().__init__(time_s, status)
+        self.time_s = time_s
+        self.status = status
 
 
 def hover_tension_n(mission: Mission) -> float:

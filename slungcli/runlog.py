@@ -1,0 +1,1024 @@
+"""The run log: one `RunRecord` <-> one MCAP file (writer for `slung sim`, reader for `analyze`).
+
+Layout of a slung log (every message JSON, every schema `jsonschema`, zstd chunks):
+
+- `/load` `slung.Load`: position, velocity, position_error (m, m/s).
+- `/cable` `slung.Cable`: direction r, angular_velocity (rad/s), swing_angle_deg, tension_n.
+- `/quad` `slung.Quad`: position, velocity, orientation {x,y,z,w}, body_rate (rad/s), tilt_deg.
+- `/control` `slung.Control`: force, saturated_force (N), thrust_n, torque (N m).
+- `/reference` `slung.Reference`: position, velocity, acceleration, phase (a string).
+- `/tf` `foxglove.FrameTransforms`: world -> quad, world -> load.
+- `/scene` `foxglove.SceneUpdate`: quadrotor and rotors, load, cable, reference path and points.
+- `/events` `foxglove.Log`: one message per `Event`, at the event's time.
+
+Each sample i of the record gives one message on each of the first seven topics, in that order
+(so `/tf` comes before `/scene`), all with log_time = publish_time = EPOCH_NS + round(t_i * 1e9)
+and the same time as their `timestamp` {sec, nsec}; sequence i. Events are interleaved in time
+order (an event at the time of a sample follows that sample), sequence 0, 1, ... on `/events`.
+Vectors are {x, y, z}; quaternions {x, y, z, w} (RunRecord's scalar-first q0 is w).
+Numbers use the format of `slungcli._jsonfmt` (9 decimals, round-trips to 1e-9 absolute or
+relative; never NaN or Infinity).
+
+Metadata records: `slung.run` = record.metadata (sorted by key); `slung.scene` holds what the
+reader needs for the record's non-array fields, as exact JSON: `cable_length_m`,
+`reference_path_m`, `waypoints_m`, `phase_names` and `log_format`. Attachments `mission.yaml`
+(application/yaml) and `mission.json` (application/json), created and logged at EPOCH_NS.
+
+The writer builds the file bytes itself (templates + a compiled formatter, bulk chunk assembly)
+because the `mcap` Writer with `json.dumps` takes seconds for a 240 s run; the reader goes
+through `mcap.reader.make_reader`. The same RunRecord always gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import json
+import operator
+import struct
+import threading
+import zlib
+from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
+import zstandard
+
+from slungcli.record import EVENT_LEVELS, Event, RunRecord
+
+EPOCH_S = 1_767_225_600  # 2026-01-01T00:00:00Z: simulated t = 0 (never 0, which tools mishandle)
+EPOCH_NS = EPOCH_S * 1_000_000_000
+LOG_FORMAT = "1"  # bump when the layout above changes incompatibly
+LIBRARY = "slung runlog " + LOG_FORMAT  # no version or host: the bytes must not depend on them
+
+SAMPLE_TOPICS = ("/load", "/cable", "/quad", "/control", "/reference", "/tf", "/scene")
+EVENTS_TOPIC = "/events"
+TOPICS = (*SAMPLE_TOPICS, EVENTS_TOPIC)  # channel id = position + 1, schema id likewise
+READ_TOPICS = ("/load", "/cable", "/quad", "/control", "/reference", EVENTS_TOPIC)
+SCHEMA_NAMES = (
+    "slung.Load", "slung.Cable", "slung.Quad", "slung.Control", "slung.Reference",
+    "foxglove.FrameTransforms", "foxglove.SceneUpdate", "foxglove.Log",
+)
+LOG_LEVELS = {name: k + 1 for k, name in enumerate(EVENT_LEVELS)}  # debug 1 ... fatal 5
+
+# Scene geometry (m). Arm span: rotor centres 0.5 m apart across the diagonal.
+ARM_SPAN_M = 0.5
+BODY_SIZE_M = (0.22, 0.22, 0.05)
+ROTOR_DIAMETER_M = 0.2
+ROTOR_THICKNESS_M = 0.012
+LOAD_RADIUS_M = 0.08
+CABLE_THICKNESS_M = 0.01
+PATH_THICKNESS_M = 0.02
+POINT_RADIUS_M = 0.06
+# The scene's copy of the reference path (see _scene_path).
+SCENE_PATH_TOLERANCE_M = 0.01
+MAX_SCENE_PATH_POINTS = 200
+
+CHUNK_BYTES = 1 << 20  # uncompressed chunk size target (cut at sample boundaries)
+ZSTD_LEVEL = 1  # measured: faster than 3 and, on these logs, smaller
+MAGIC = b"\x89MCAP0\r\n"
+
+
+class LogError(ValueError):
+    """A run log that cannot be read: not MCAP, damaged, not slung's, or lacking a topic."""
+
+
+# --------------------------------------------------------------------------------- schemas
+
+
+def _number(description: str) -> dict:
+    return {"type": "number", "description": description}
+
+
+def _vector(description: str) -> dict:
+    return {
+        "type": "object",
+        "description": description,
+        "properties": {k: {"type": "number"} for k in "xyz"},
+        "required": ["x", "y", "z"],
+    }
+
+
+_TIME_SCHEMA = {
+    "type": "object",
+    "title": "time",
+    "description": "simulated time: 2026-01-01T00:00:00Z + t",
+    "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    },
+    "required": ["sec", "nsec"],
+}
+
+
+def _object_schema(title: str, description: str, properties: dict) -> dict:
+    return {
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": {"timestamp": _TIME_SCHEMA, **properties},
+        "required": ["timestamp", *properties],
+    }
+
+
+SLUNG_SCHEMAS: dict[str, dict] = {
+    "slung.Load": _object_schema("slung.Load", "the slung load", {
+        "position": _vector("load position, inertial frame (m)"),
+        "velocity": _vector("load velocity (m/s)"),
+        "position_error": _vector("load position minus reference position (m)"),
+    }),
+    "slung.Cable": _object_schema("slung.Cable", "the cable, quadrotor to load", {
+        "direction": _vector("unit vector r from the quadrotor to the load"),
+        "angular_velocity": _vector("cable angular velocity w, r_dot = w x r (rad/s)"),
+        "swing_angle_deg": _number("angle between r and -e3 (deg)"),
+        "tension_n": _number("cable tension, positive when taut (N)"),
+    }),
+    "slung.Quad": _object_schema("slung.Quad", "the quadrotor", {
+        "position": _vector("quadrotor position (m)"),
+        "velocity": _vector("quadrotor velocity (m/s)"),
+        "orientation": {
+            "type": "object",
+            "description": "attitude quaternion, body to inertial",
+            "properties": {k: {"type": "number"} for k in "xyzw"},
+            "required": ["x", "y", "z", "w"],
+        },
+        "body_rate": _vector("body angular rates (rad/s)"),
+        "tilt_deg": _number("angle between body z and inertial z (deg)"),
+    }),
+    "slung.Control": _object_schema("slung.Control", "the controller's outputs", {
+        "force": _vector("commanded force f^n (N)"),
+        "saturated_force": _vector("saturated force f_sat (N)"),
+        "thrust_n": _number("rotor thrust along body z (N)"),
+        "torque": _vector("body torque (N m)"),
+    }),
+    "slung.Reference": _object_schema("slung.Reference", "the load's reference", {
+        "position": _vector("reference position (m)"),
+        "velocity": _vector("reference velocity (m/s)"),
+        "acceleration": _vector("reference acceleration (m/s^2)"),
+        "phase": {"type": "string", "description": "reference phase, e.g. tracking, hover"},
+    }),
+}
+
+SCHEMA_DIR = Path(__file__).parent / "schemas"
+
+
+@functools.cache
+def schema_bytes(name: str) -> bytes:
+    """The registered (minified) JSON Schema text of the schema called `name`."""
+    if name in SLUNG_SCHEMAS:
+        return json.dumps(SLUNG_SCHEMAS[name], separators=(",", ":")).encode()
+    return (SCHEMA_DIR / f"{name}.json").read_bytes().strip()
+
+
+# ------------------------------------------------------------------------ message templates
+
+
+class _Slot:
+    """A number (or the timestamp, or the phase string) filled in per sample."""
+
+    __slots__ = ("index",)
+
+    def __init__(self, index: int) -> None:
+        self.index = index
+
+
+_TS = _Slot(-1)  # the sample's {sec, nsec}
+_PHASE = _Slot(-2)  # the sample's phase, a JSON string
+
+
+class _Columns:
+    """Collects the per-sample numbers as columns of one (n, ncol) matrix."""
+
+    def __init__(self) -> None:
+        self.columns: list[np.ndarray] = []
+
+    def scalar(self, values: np.ndarray) -> _Slot:
+        self.columns.append(np.asarray(values, dtype=np.float64))
+        return _Slot(len(self.columns) - 1)
+
+    def vector(self, values: np.ndarray, order: str = "xyz", columns: tuple = (0, 1, 2)) -> dict:
+        return {k: self.scalar(values[:, j]) for k, j in zip(order, columns, strict=True)}
+
+
+def _xyz(p: Any) -> dict:
+    return {"x": float(p[0]), "y": float(p[1]), "z": float(p[2])}
+
+
+_IDENTITY_Q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+_IDENTITY_POSE = {"position": _xyz((0, 0, 0)), "orientation": _IDENTITY_Q}
+
+
+def _color(r: float, g: float, b: float, a: float = 1.0) -> dict:
+    return {"r": r, "g": g, "b": b, "a": a}
+
+
+def _entity(frame_id: str, entity_id: str, frame_locked: bool, **primitives: list) -> dict:
+    entity = {
+        "timestamp": _TS, "frame_id": frame_id, "id": entity_id,
+        "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": frame_locked, "metadata": [],
+        "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
+        "triangles": [], "texts": [], "models": [],
+    }
+    entity.update(primitives)
+    return entity
+
+
+def _line(points: list, thickness: float, color: dict) -> dict:
+    return {
+        "type": 0, "pose": _IDENTITY_POSE, "thickness": thickness, "scale_invariant": False,
+        "points": points, "color": color, "colors": [], "indices": [],
+    }
+
+
+def _simplify(path: np.ndarray, tolerance_m: float) -> np.ndarray:
+    """Ramer-Douglas-Peucker: a subset of the points of `path` (the ends always) such that every
+    dropped point lies within tolerance_m (m) of the chord that replaces it."""
+    n = path.shape[0]
+    if n <= 2:
+        return path
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, n - 1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        chord = path[b] - path[a]
+        rel = path[a + 1 : b] - path[a]
+        length = float(np.linalg.norm(chord))
+        if length > 0.0:
+            dist = np.linalg.norm(np.cross(rel, chord / length), axis=1)
+        else:
+            dist = np.linalg.norm(rel, axis=1)
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance_m:
+            keep[a + 1 + k] = True
+            stack += [(a, a + 1 + k), (a + 1 + k, b)]
+    return path[keep]
+
+
+def _scene_path(path: np.ndarray) -> np.ndarray:
+    """The polyline drawn in every /scene message: display geometry, not data.
+
+    The path simplified to SCENE_PATH_TOLERANCE_M (a straight leg keeps only its ends), evenly
+    subsampled beyond MAX_SCENE_PATH_POINTS, rounded to 1 mm (the line is 2 cm thick): every
+    scene message carries it, so each byte is paid 24,000 times in a 240 s log. The slung.scene
+    metadata keeps the path exactly.
+    """
+    path = _simplify(path, SCENE_PATH_TOLERANCE_M)
+    if path.shape[0] > MAX_SCENE_PATH_POINTS:
+        keep = np.linspace(0, path.shape[0] - 1, MAX_SCENE_PATH_POINTS).round().astype(int)
+        path = path[np.unique(keep)]
+    return np.round(path, 3)
+
+
+def _skeletons(record: RunRecord) -> tuple[np.ndarray, list[dict]]:
+    """The per-sample values matrix and each sample topic's message with slots (topic order)."""
+    cols = _Columns()
+    q = record.quad_orientation
+    quad_p = cols.vector(record.quad_position_m)
+    load_p = cols.vector(record.load_position_m)
+    quad_q = cols.vector(q, "xyzw", (1, 2, 3, 0))
+    load = {
+        "timestamp": _TS,
+        "position": load_p,
+        "velocity": cols.vector(record.load_velocity_mps),
+        "position_error": cols.vector(record.load_position_error_m),
+    }
+    cable = {
+        "timestamp": _TS,
+        "direction": cols.vector(record.cable_direction),
+        "angular_velocity": cols.vector(record.cable_angular_velocity_radps),
+        "swing_angle_deg": cols.scalar(record.swing_angle_deg),
+        "tension_n": cols.scalar(record.tension_n),
+    }
+    quad = {
+        "timestamp": _TS,
+        "position": quad_p,
+        "velocity": cols.vector(record.quad_velocity_mps),
+        "orientation": quad_q,
+        "body_rate": cols.vector(record.body_rate_radps),
+        "tilt_deg": cols.scalar(record.tilt_deg),
+    }
+    control = {
+        "timestamp": _TS,
+        "force": cols.vector(record.force_n),
+        "saturated_force": cols.vector(record.saturated_force_n),
+        "thrust_n": cols.scalar(record.thrust_n),
+        "torque": cols.vector(record.torque_nm),
+    }
+    reference = {
+        "timestamp": _TS,
+        "position": cols.vector(record.reference_position_m),
+        "velocity": cols.vector(record.reference_velocity_mps),
+        "acceleration": cols.vector(record.reference_acceleration_mps2),
+        "phase": _PHASE,
+    }
+
+    def transform(child: str, translation: dict, rotation: dict) -> dict:
+        return {
+            "timestamp": _TS, "parent_frame_id": "world", "child_frame_id": child,
+            "translation": translation, "rotation": rotation,
+        }
+
+    tf = {"transforms": [transform("quad", quad_p, quad_q), transform("load", load_p, _IDENTITY_Q)]}
+
+    r = ARM_SPAN_M / 2 / np.sqrt(2.0)  # rotor centre offset along x and y ("x" configuration)
+    rotor_z = BODY_SIZE_M[2] / 2 + ROTOR_THICKNESS_M / 2
+    rotors = [
+        {
+            "pose": {"position": _xyz((sx * r, sy * r, rotor_z)), "orientation": _IDENTITY_Q},
+            "size": _xyz((ROTOR_DIAMETER_M, ROTOR_DIAMETER_M, ROTOR_THICKNESS_M)),
+            "bottom_scale": 1.0, "top_scale": 1.0,
+            "color": _color(0.85, 0.2, 0.2, 0.8) if sx > 0 else _color(0.2, 0.4, 0.9, 0.8),
+        }
+        for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))
+    ]
+    body = {"pose": _IDENTITY_POSE, "size": _xyz(BODY_SIZE_M), "color": _color(0.15, 0.15, 0.15)}
+    d = 2 * LOAD_RADIUS_M
+    load_sphere = {"pose": _IDENTITY_POSE, "size": _xyz((d, d, d)), "color": _color(0.95, 0.6, 0.1)}
+    path = _scene_path(np.asarray(record.reference_path_m, dtype=np.float64).reshape(-1, 3))
+    path_lines = (
+        [_line([_xyz(p) for p in path], PATH_THICKNESS_M, _color(0.2, 0.8, 0.3, 0.8))]
+        if path.shape[0] >= 2
+        else []
+    )
+    points = [
+        {
+            "pose": {"position": _xyz(np.round(p, 3)), "orientation": _IDENTITY_Q},
+            "size": _xyz((2 * POINT_RADIUS_M,) * 3),
+            "color": _color(0.6, 0.2, 0.8, 0.9),
+        }
+        for p in np.asarray(record.waypoints_m, dtype=np.float64).reshape(-1, 3)
+    ]
+    scene = {
+        "deletions": [],
+        "entities": [
+            _entity("quad", "quadrotor", True, cubes=[body], cylinders=rotors),
+            _entity("load", "load", True, spheres=[load_sphere]),
+            # One entity for all world-frame geometry: each entity costs ~200 bytes per message.
+            _entity(
+                "world", "cable_and_reference", False,
+                lines=[_line([quad_p, load_p], CABLE_THICKNESS_M, _color(0.1, 0.1, 0.1)),
+                       *path_lines], spheres=points,
+            ),
+        ],
+    }
+    values = np.ascontiguousarray(np.column_stack(cols.columns))
+    return values, [load, cable, quad, control, reference, tf, scene]
+
+
+def _pieces(obj: Any, ncol: int, out: list) -> None:
+    """Append obj's minified JSON to out as text and slot numbers (ints)."""
+    if isinstance(obj, _Slot):
+        out.append(ncol if obj is _TS else ncol + 1 if obj is _PHASE else obj.index)
+    elif isinstance(obj, dict):
+        out.append("{")
+        for k, (key, value) in enumerate(obj.items()):
+            out.append(("," if k else "") + json.dumps(key) + ":")
+            _pieces(value, ncol, out)
+        out.append("}")
+    elif isinstance(obj, list):
+        out.append("[")
+        for k, value in enumerate(obj):
+            if k:
+                out.append(",")
+            _pieces(value, ncol, out)
+        out.append("]")
+    elif isinstance(obj, bool):
+        out.append("true" if obj else "false")
+    elif isinstance(obj, int):
+        out.append(str(obj))
+    elif isinstance(obj, float):
+        from slungcli._jsonfmt import format_number  # imports numba: the writer's only
+
+        out.append(format_number(obj))
+    else:
+        out.append(json.dumps(obj))
+
+
+def _template(skeleton: dict, ncol: int) -> list[tuple[bytes, int]]:
+    """The message as (constant text, slot) pieces; slot -1 means none (the last piece)."""
+    flat: list = []
+    _pieces(skeleton, ncol, flat)
+    pieces: list[tuple[bytes, int]] = []
+    text: list[str] = []
+    for item in flat:
+        if isinstance(item, str):
+            text.append(item)
+        else:
+            pieces.append(("".join(text).encode(), item))
+            text = []
+    pieces.append(("".join(text).encode(), -1))
+    return pieces
+
+
+def _fill(obj: Any, row: np.ndarray, timestamp: dict, phase: str) -> Any:
+    """The skeleton with slots replaced by sample values (what a straightforward writer dumps)."""
+    if isinstance(obj, _Slot):
+        return timestamp if obj is _TS else phase if obj is _PHASE else float(row[obj.index])
+    if isinstance(obj, dict):
+        return {k: _fill(v, row, timestamp, phase) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_fill(v, row, timestamp, phase) for v in obj]
+    return obj
+
+
+# ----------------------------------------------------------------------------- validation
+
+_VECTOR_FIELDS = (
+    "load_position_m", "load_velocity_mps", "load_position_error_m", "cable_direction",
+    "cable_angular_velocity_radps", "quad_position_m", "quad_velocity_mps", "body_rate_radps",
+    "force_n", "saturated_force_n", "torque_nm", "reference_position_m",
+    "reference_velocity_mps", "reference_acceleration_mps2",
+)
+_SCALAR_FIELDS = ("time_s", "swing_angle_deg", "tension_n", "tilt_deg", "thrust_n")
+
+
+def _check(record: RunRecord) -> None:
+    """Raise ValueError for a record the log cannot represent (shapes, NaN / Infinity, time)."""
+    n = record.n_samples
+    shapes = {name: (n, 3) for name in _VECTOR_FIELDS}
+    shapes.update({name: (n,) for name in _SCALAR_FIELDS})
+    shapes["quad_orientation"] = (n, 4)
+    shapes["phase_index"] = (n,)
+    for name, shape in shapes.items():
+        value = np.asarray(getattr(record, name))
+        if value.shape != shape:
+            raise ValueError(f"RunRecord.{name} has shape {value.shape}, expected {shape}")
+        if name != "phase_index" and not np.all(np.isfinite(value)):
+            bad = int(np.argwhere(~np.isfinite(value.reshape(n, -1)))[0, 0])
+            raise ValueError(
+                f"RunRecord.{name} is not finite at sample {bad} (t = {record.time_s[bad]} s): "
+                "a log cannot hold NaN or Infinity"
+            )
+    for name in ("reference_path_m", "waypoints_m"):
+        value = np.asarray(getattr(record, name), dtype=np.float64)
+        if value.size and (value.ndim != 2 or value.shape[1] != 3):
+            raise ValueError(f"RunRecord.{name} has shape {value.shape}, expected (k, 3)")
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f"RunRecord.{name} is not finite")
+    if not np.isfinite(record.cable_length_m):
+        raise ValueError("RunRecord.cable_length_m is not finite")
+    if n and (np.any(np.diff(record.time_s) < 0) or record.time_s[0] < -EPOCH_S):
+        raise ValueError("RunRecord.time_s must be non-decreasing and not before the epoch")
+    idx = np.asarray(record.phase_index)
+    if n and (idx.min() < 0 or idx.max() >= len(record.phase_names)):
+        raise ValueError("RunRecord.phase_index points outside phase_names")
+    for event in record.events:
+        if event.level not in LOG_LEVELS:
+            raise ValueError(f"event level {event.level!r} is not one of {EVENT_LEVELS}")
+        if not np.isfinite(event.time_s) or event.time_s < -EPOCH_S:
+            raise ValueError(f"event {event.message!r} has time {event.time_s}")
+    for key, value in record.metadata.items():
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise ValueError(f"metadata {key!r}: keys and values must be strings")
+
+
+# ---------------------------------------------------------------------- MCAP record bytes
+
+
+def _str(s: str) -> bytes:
+    b = s.encode()
+    return struct.pack("<I", len(b)) + b
+
+
+def _map(items: dict[str, str]) -> bytes:
+    body = b"".join(_str(k) + _str(items[k]) for k in sorted(items))
+    return struct.pack("<I", len(body)) + body
+
+
+def _record(opcode: int, body: bytes) -> bytes:
+    return struct.pack("<BQ", opcode, len(body)) + body
+
+
+def _ns_to_time(ns: int) -> str:
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return f'{{"sec":{sec},"nsec":{nsec}}}'
+
+
+def _event_records(events: list[Event], log_ns: list[int], channel_id: int) -> list[bytes]:
+    out = []
+    for seq, (event, ns) in enumerate(zip(events, log_ns, strict=True)):
+        text = (
+            f'{{"timestamp":{_ns_to_time(ns)},"level":{LOG_LEVELS[event.level]},'
+            f'"message":{json.dumps(event.message)},"name":{json.dumps(event.name)},'
+            '"file":"","line":0}'
+        )
+        out.append(_record(0x05, struct.pack("<HIQQ", channel_id, seq, ns, ns) + text.encode()))
+    return out
+
+
+class _Kernel:
+    """Everything the render kernel needs for one record, and the per-chunk task."""
+
+    def __init__(self, record: RunRecord, render: Any) -> None:
+        from slungcli import _jsonfmt
+
+        self.render = render
+        self.pow10 = _jsonfmt.POW10
+        n = record.n_samples
+        self.n = n
+        values, skeletons = _skeletons(record)
+        ncol = values.shape[1]
+        self.values = values
+        # log_time = publish_time = the in-message timestamp, integer ns from a fixed epoch.
+        time_s = np.asarray(record.time_s, dtype=np.float64)
+        self.log_ns = np.rint(time_s * 1e9).astype(np.int64) + EPOCH_NS
+        self.ts_sec, self.ts_nsec = np.divmod(self.log_ns, 1_000_000_000)
+        self.phase = np.asarray(record.phase_index, dtype=np.int64).reshape(n)
+
+        const_parts: list[bytes] = []
+        piece_len, piece_slot, chan_piece = [], [], [0]
+        for skeleton in skeletons:
+            for text, slot in _template(skeleton, ncol):
+                const_parts.append(text)
+                piece_len.append(len(text))
+                piece_slot.append(slot)
+            chan_piece.append(len(piece_len))
+        self.piece_len = np.array(piece_len, dtype=np.int64)
+        self.piece_off = np.concatenate([[0], np.cumsum(self.piece_len)[:-1]]).astype(np.int64)
+        self.piece_slot = np.array(piece_slot, dtype=np.int64)
+        self.chan_piece = np.array(chan_piece, dtype=np.int64)
+        # Writable copies: a read-only array is another type for numba, so another compilation.
+        self.const_blob = np.frombuffer(b"".join(const_parts), dtype=np.uint8).copy()
+        self.stamp = np.frombuffer(_jsonfmt.STAMP_TEXT, dtype=np.uint8).copy()
+        phases = [json.dumps(name).encode() for name in record.phase_names] or [b'""']
+        self.str_off = np.concatenate([[0], np.cumsum([len(p) for p in phases])]).astype(np.int64)
+        self.str_blob = np.frombuffer(b"".join(phases), dtype=np.uint8).copy()
+        self.chan_id = np.arange(1, len(SAMPLE_TOPICS) + 1, dtype=np.int64)
+
+        # Events: sorted by time (stable); each goes before the first sample later than it.
+        events = sorted(record.events, key=lambda e: e.time_s)
+        self.ev_ns = np.array([round(e.time_s * 1e9) + EPOCH_NS for e in events], np.int64)
+        records = _event_records(events, self.ev_ns.tolist(), len(TOPICS))
+        self.ev_off = np.concatenate([[0], np.cumsum([len(r) for r in records])]).astype(np.int64)
+        self.ev_blob = np.frombuffer(b"".join(records), dtype=np.uint8).copy()
+        self.ev_before = np.searchsorted(self.log_ns, self.ev_ns, side="right").astype(np.int64)
+
+        # The widest text of each slot gives a bound on a sample's bytes.
+        width = np.full(ncol + 2, _jsonfmt.MAX_NUMBER_CHARS, dtype=np.int64)
+        width[ncol] = _jsonfmt.MAX_TIMESTAMP_CHARS
+        width[ncol + 1] = int(np.diff(self.str_off).max())
+        used = self.piece_slot[self.piece_slot >= 0]
+        self.sample_bound = int(self.piece_len.sum() + width[used].sum())
+        self.sample_bound += len(SAMPLE_TOPICS) * _jsonfmt.MESSAGE_HEADER_BYTES
+        self.scratch_bytes = int(width.sum())
+        self.local = threading.local()
+
+    def chunks(self) -> list[tuple[int, int, int, int]]:
+        """(i0, i1, e0, e1) of each chunk: a fixed number of samples and the events among them."""
+        per_chunk = max(1, CHUNK_BYTES // self.sample_bound)
+        starts = list(range(0, self.n, per_chunk))
+        if not starts and self.ev_ns.size:
+            starts = [0]
+        spans = []
+        for k, i0 in enumerate(starts):
+            i1 = min(self.n, i0 + per_chunk)
+            last = k == len(starts) - 1
+            e0 = int(np.searchsorted(self.ev_before, i0, side="left")) if k else 0
+            e1 = self.ev_before.size if last else int(np.searchsorted(self.ev_before, i1, "left"))
+            spans.append((i0, i1, e0, e1))
+        return spans
+
+    def chunk(self, span: tuple[int, int, int, int]) -> tuple[bytes, list, tuple]:
+        """The Chunk record of samples i0..i1-1 and events e0..e1-1, its Message Index records
+        [(channel id, bytes)], and (start time, end time, compressed size, uncompressed size,
+        samples, events) for its Chunk Index and the statistics."""
+        i0, i1, e0, e1 = span
+        n_ev = e1 - e0
+        bound = (i1 - i0) * self.sample_bound + int(self.ev_off[e1] - self.ev_off[e0])
+        buf = getattr(self.local, "buf", None)
+        if buf is None or buf.shape[0] < bound:
+            buf = self.local.buf = np.empty(max(bound, 2 * CHUNK_BYTES), dtype=np.uint8)
+            self.local.scratch = np.empty(self.scratch_bytes, dtype=np.uint8)
+            # One compressor per thread, reused: each compress() call is an independent frame
+            # whose bytes depend on its input only, so the file is the same whichever thread
+            # compressed which chunk.
+            self.local.zstd = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
+        msg_off = np.empty((i1 - i0) * len(SAMPLE_TOPICS) + n_ev, dtype=np.int64)
+        used = self.render(
+            self.values, self.ts_sec, self.ts_nsec, self.log_ns, self.phase, self.str_blob,
+            self.str_off, self.const_blob, self.piece_off, self.piece_len, self.piece_slot,
+            self.chan_piece, self.chan_id, self.ev_blob, self.ev_off, self.ev_before,
+            self.stamp, self.pow10, i0, i1, e0, e1, self.local.scratch, buf, msg_off,
+        )
+        data = memoryview(buf)[:used]
+        packed = self.local.zstd.compress(data)
+        crc = zlib.crc32(data)
+
+        # Message indexes: the event records sit at (ev_before - i0) * 7 + rank in msg_off.
+        ev_at = (self.ev_before[e0:e1] - i0) * len(SAMPLE_TOPICS) + np.arange(n_ev)
+        is_event = np.zeros(msg_off.shape[0], dtype=bool)
+        is_event[ev_at] = True
+        sample_off = msg_off[~is_event].reshape(i1 - i0, len(SAMPLE_TOPICS))
+        times = np.concatenate([self.log_ns[i0:i1], self.ev_ns[e0:e1]])
+        t0, t1 = int(times.min()), int(times.max())
+        indexes = []
+        entries = np.empty((i1 - i0, 2), dtype="<u8")
+        entries[:, 0] = self.log_ns[i0:i1]
+        for c, channel in enumerate(self.chan_id.tolist()):
+            entries[:, 1] = sample_off[:, c]
+            indexes.append((channel, entries.tobytes()))
+        if n_ev:
+            ev_entries = np.column_stack([self.ev_ns[e0:e1], msg_off[is_event]]).astype("<u8")
+            indexes.append((len(TOPICS), ev_entries.tobytes()))
+        indexes = [(ch, _record(0x07, struct.pack("<HI", ch, len(raw)) + raw))
+                   for ch, raw in indexes if raw]
+        body = struct.pack("<QQQI", t0, t1, used, crc) + _str("zstd")
+        return _record(0x06, body + struct.pack("<Q", len(packed)) + packed), indexes, (
+            t0, t1, len(packed), used, i1 - i0, n_ev)
+
+
+def encode_run(record: RunRecord) -> bytes:
+    """The complete MCAP file of one run (layout in the module docstring), deterministic.
+
+    Raises ValueError if the record holds NaN or Infinity, or arrays of the wrong shape.
+    """
+    # Imported here, not at the top: numba (which _jsonfmt imports) costs a few tenths of a
+    # second to import, and readers of logs (slung analyze) do not need it.
+    from slungcli import _jsonfmt
+
+    return _encode(record, _jsonfmt.render)
+
+
+def _encode(record: RunRecord, render: Any) -> bytes:
+    _check(record)
+    kernel = _Kernel(record, render)
+    parts: list[bytes] = [MAGIC, _record(0x01, _str("") + _str(LIBRARY))]
+    size = sum(len(p) for p in parts)
+
+    def put(data: bytes) -> int:
+        nonlocal size
+        start = size
+        parts.append(data)
+        size += len(data)
+        return start
+
+    # Schemas and channels before any chunk (and again in the summary).
+    schemas = [
+        _record(0x03, struct.pack("<H", k + 1) + _str(name) + _str("jsonschema")
+                + struct.pack("<I", len(schema_bytes(name))) + schema_bytes(name))
+        for k, name in enumerate(SCHEMA_NAMES)
+    ]
+    channels = [
+        _record(0x04, struct.pack("<HH", k + 1, k + 1) + _str(topic) + _str("json") + _map({}))
+        for k, topic in enumerate(TOPICS)
+    ]
+    for r in schemas + channels:
+        put(r)
+
+    # Render and compress the chunks on two threads (the kernel and zstd release the GIL).
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        chunks = list(pool.map(kernel.chunk, kernel.chunks()))
+    chunk_indexes = []
+    counts = np.zeros(len(TOPICS) + 1, dtype=np.int64)
+    for chunk, indexes, (t0, t1, packed_size, raw_size, n_samples, n_events) in chunks:
+        chunk_start = put(chunk)
+        offsets = b"".join(struct.pack("<HQ", ch, put(index)) for ch, index in indexes)
+        counts[1 : len(SAMPLE_TOPICS) + 1] += n_samples
+        counts[len(TOPICS)] += n_events
+        chunk_indexes.append(_record(0x08, struct.pack(
+            "<QQQQI", t0, t1, chunk_start, len(chunk), len(offsets)) + offsets
+            + struct.pack("<Q", size - chunk_start - len(chunk)) + _str("zstd")
+            + struct.pack("<QQ", packed_size, raw_size)))
+
+    metadata_indexes = []
+    for name, items in (("slung.run", dict(record.metadata)), ("slung.scene", _scene_meta(record))):
+        start = put(_record(0x0C, _str(name) + _map(items)))
+        metadata_indexes.append(_record(0x0D, struct.pack("<QQ", start, size - start) + _str(name)))
+    attachment_indexes = []
+    for name, media_type, text in (
+        ("mission.yaml", "application/yaml", record.mission_yaml),
+        ("mission.json", "application/json", record.mission_json),
+    ):
+        data = text.encode()
+        body = struct.pack("<QQ", EPOCH_NS, EPOCH_NS) + _str(name) + _str(media_type)
+        body += struct.pack("<Q", len(data)) + data
+        start = put(_record(0x09, body + struct.pack("<I", zlib.crc32(body))))
+        attachment_indexes.append(_record(0x0A, struct.pack(
+            "<QQQQQ", start, size - start, EPOCH_NS, EPOCH_NS, len(data))
+            + _str(name) + _str(media_type)))
+
+    # Data End: CRC of everything before it, leading magic included (as the mcap Writer does).
+    data_crc = 0
+    for p in parts:
+        data_crc = zlib.crc32(p, data_crc)
+    put(_record(0x0F, struct.pack("<I", data_crc)))
+
+    count_map = b"".join(
+        struct.pack("<HQ", ch, int(counts[ch])) for ch in range(1, len(TOPICS) + 1) if counts[ch]
+    )
+    times = np.concatenate([kernel.log_ns, kernel.ev_ns])
+    t_first, t_last = (int(times.min()), int(times.max())) if times.size else (0, 0)
+    statistics = _record(0x0B, struct.pack(
+        "<QHIIIIQQI", int(counts.sum()), len(SCHEMA_NAMES), len(TOPICS), len(attachment_indexes),
+        len(metadata_indexes), len(chunk_indexes), t_first, t_last, len(count_map)) + count_map)
+
+    summary_start = size
+    groups = [(0x03, schemas), (0x04, channels), (0x0B, [statistics]), (0x08, chunk_indexes),
+              (0x0A, attachment_indexes), (0x0D, metadata_indexes)]
+    summary: list[bytes] = []
+    offset_records = []
+    pos = summary_start
+    for opcode, records in groups:
+        group = b"".join(records)
+        if group:
+            offset_records.append(_record(0x0E, struct.pack("<BQQ", opcode, pos, len(group))))
+        summary.append(group)
+        pos += len(group)
+    summary_bytes = b"".join(summary + offset_records)
+    footer_head = struct.pack("<BQQQ", 0x02, 20, summary_start, pos)
+    summary_crc = zlib.crc32(footer_head, zlib.crc32(summary_bytes))
+    parts += [summary_bytes, footer_head, struct.pack("<I", summary_crc), MAGIC]
+    return b"".join(parts)
+
+
+def _scene_meta(record: RunRecord) -> dict[str, str]:
+    """The `slung.scene` metadata: the record's non-array fields, as exact JSON."""
+    return {
+        "cable_length_m": json.dumps(float(record.cable_length_m)),
+        "log_format": LOG_FORMAT,
+        "phase_names": json.dumps(list(record.phase_names)),
+        "reference_path_m": json.dumps(np.asarray(record.reference_path_m, float).tolist()),
+        "waypoints_m": json.dumps(np.asarray(record.waypoints_m, float).tolist()),
+    }
+
+
+# ------------------------------------------------------------------------------- reading
+
+
+class _Wrapped:
+    """Context manager: any exception other than LogError becomes a one-line LogError."""
+
+    def __init__(self, what: str) -> None:
+        self.what = what
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind: Any, exc: Any, tb: Any) -> bool:
+        if exc is None or isinstance(exc, LogError) or not isinstance(exc, Exception):
+            return False
+        detail = " ".join(str(exc).split()) or type(exc).__name__
+        raise LogError(f"{self.what}: {detail[:300]}") from exc
+
+
+def _open(stream: BinaryIO) -> Any:
+    """Check magic, footer and summary CRC, then open with mcap's reader (chunk CRCs checked)."""
+    from mcap.reader import make_reader
+
+    if not stream.seekable():
+        import io
+
+        stream = io.BytesIO(stream.read())
+    stream.seek(0)
+    if stream.read(8) != MAGIC:
+        raise LogError("not an MCAP file (it does not start with the MCAP magic bytes)")
+    size = stream.seek(0, 2)
+    footer_len = 1 + 8 + 20
+    if size < 8 + footer_len + 8:
+        raise LogError("truncated MCAP file: it ends before its footer (was it written fully?)")
+    stream.seek(size - 8 - footer_len)
+    tail = stream.read(footer_len + 8)
+    if tail[-8:] != MAGIC or tail[0] != 0x02:
+        raise LogError("truncated or corrupt MCAP file: no footer at its end (written fully?)")
+    summary_start, _, summary_crc = struct.unpack("<QQI", tail[9:29])
+    if summary_start == 0 or summary_start > size - 8 - footer_len:
+        raise LogError("MCAP file has no summary section (not a complete slung log)")
+    if summary_crc:
+        stream.seek(summary_start)
+        covered = stream.read(size - 8 - 4 - summary_start)
+        if zlib.crc32(covered) != summary_crc:
+            raise LogError("corrupt MCAP file: the summary section fails its CRC check")
+    stream.seek(0)
+    with _Wrapped("corrupt MCAP file"):
+        reader = make_reader(stream, validate_crcs=True)
+        summary = reader.get_summary()
+        if summary is None:
+            raise LogError("MCAP file has no summary section (not a complete slung log)")
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    if "slung.run" not in metadata:
+        raise LogError("not a slung run log: the MCAP file has no 'slung.run' metadata")
+    return reader, summary, metadata
+
+
+def read_metadata(stream: BinaryIO) -> dict[str, str]:
+    """The `slung.run` metadata of a log (version, mission, integrator, dt, status, ...)."""
+    return _open(stream)[2]["slung.run"]
+
+
+def read_attachment(stream: BinaryIO, name: str) -> bytes:
+    """The bytes of the attachment called `name` ("mission.yaml" or "mission.json")."""
+    reader = _open(stream)[0]
+    with _Wrapped("corrupt MCAP file"):
+        for attachment in reader.iter_attachments():
+            if attachment.name == name:
+                return bytes(attachment.data)
+    raise LogError(f"the log has no attachment {name!r}")
+
+
+def _get(message: dict, topic: str, *keys: str) -> Any:
+    value: Any = message
+    for key in keys:
+        if not isinstance(value, dict) or key not in value:
+            raise LogError(f"{topic}: a message lacks the field {'.'.join(keys)}")
+        value = value[key]
+    return value
+
+
+def _column(messages: list[dict], topic: str, name: str, keys: str = "") -> np.ndarray:
+    """Field `name` (its components `keys`, if given) of every message, as float64 rows."""
+    try:
+        values = list(map(operator.itemgetter(name), messages))
+        if not keys:
+            return np.array(values, dtype=np.float64)
+        rows = list(map(operator.itemgetter(*keys), values))
+        return np.array(rows, dtype=np.float64).reshape(len(messages), len(keys))
+    except (KeyError, TypeError, ValueError) as error:
+        raise LogError(f"{topic}: a message lacks a number {name} {keys} ({error})") from None
+
+
+def _times_s(messages: list[dict], topic: str) -> np.ndarray:
+    """Seconds since EPOCH_NS of the messages' timestamps (exact integer ns first)."""
+    stamps = _column(messages, topic, "timestamp", ("sec", "nsec")).astype(np.int64)
+    return (stamps[:, 0] * 1_000_000_000 + stamps[:, 1] - EPOCH_NS) / 1e9
+
+
+def _read_iter(reader: Any, topics: list[str]) -> tuple[dict, dict]:
+    """Message data and log times per topic through mcap's iter_messages (any MCAP)."""
+    raw: dict[str, list[bytes]] = {t: [] for t in topics}
+    times: dict[str, list[int]] = {t: [] for t in topics}
+    # File order (re-sorted by the caller where needed): mcap's log-time merge of chunks costs
+    # more than all the rest of read_run.
+    for _, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
+        raw[channel.topic].append(message.data)
+        times[channel.topic].append(message.log_time)
+    return raw, times
+
+
+def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]) -> tuple[dict, dict] | None:
+    """Message data and log times per topic, cut out of each chunk by its message indexes.
+
+    The fast path for slung's own logs (zstd or uncompressed chunks, message indexes present):
+    mcap's reader parses every record of a chunk in Python, the 2,400-byte /scene messages
+    included, which takes seconds for a 240 s run. Here only the records of the wanted channels
+    are touched. Returns None when the file does not have what this needs (then the caller
+    uses iter_messages). Chunk CRCs are checked.
+    """
+    ids = {cid: ch.topic for cid, ch in summary.channels.items() if ch.topic in topics}
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    if not chunks or any(c.compression not in ("zstd", "") or not c.message_index_offsets
+                         for c in chunks):
+        return None  # e.g. an unchunked file, lz4, or chunks without message indexes
+    raw: dict[str, list[bytes]] = {t: [] for t in topics}
+    times: dict[str, list[int]] = {t: [] for t in topics}
+    for ci in chunks:
+        wanted = [(cid, off) for cid, off in ci.message_index_offsets.items() if cid in ids]
+        if not wanted:
+            continue
+        stream.seek(ci.chunk_start_offset)
+        record = stream.read(ci.chunk_length + ci.message_index_length)
+        opcode, _, _, _, size, crc, clen = struct.unpack_from("<BQQQQII", record)
+        head = 9 + 8 + 8 + 8 + 4 + 4 + clen
+        (packed_len,) = struct.unpack_from("<Q", record, head)
+        if opcode != 0x06 or head + 8 + packed_len > ci.chunk_length:
+            raise LogError(f"corrupt MCAP file: bad chunk record at byte {ci.chunk_start_offset}")
+        packed = record[head + 8 : head + 8 + packed_len]
+        data = zstandard.decompress(packed, max_output_size=size) if ci.compression else packed
+        if len(data) != size or (crc and zlib.crc32(data) != crc):
+            raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} fails "
+                           "its CRC check")
+        view = np.frombuffer(data, dtype=np.uint8)
+        for cid, offset in wanted:
+            at = offset - ci.chunk_start_offset
+            op, _, channel, nbytes = struct.unpack_from("<BQHI", record, at)
+            if op != 0x07 or channel != cid or at + 15 + nbytes > len(record):
+                raise LogError(f"corrupt MCAP file: bad message index at byte {offset}")
+            entries = np.frombuffer(record, "<u8", nbytes // 8, at + 15).reshape(-1, 2)
+            starts = entries[:, 1].astype(np.int64)
+            if starts.size and (starts.min() < 0 or starts.max() + 31 > size):
+                raise LogError(f"corrupt MCAP file: bad message index at byte {offset}")
+            # Record header: opcode, length (u64), channel (u16): check all of them at once.
+            fields = view[starts[:, None] + np.arange(11)]
+            length = fields[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
+            channel_ids = fields[:, 9].astype(np.int64) | (fields[:, 10].astype(np.int64) << 8)
+            ends = starts + 9 + length
+            if np.any(fields[:, 0] != 0x05) or np.any(channel_ids != cid) or np.any(ends > size):
+                raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
+            topic = ids[cid]
+            # A Message record's data starts 31 bytes in (header 9, channel, sequence, 2 times).
+            bounds = zip((starts + 31).tolist(), ends.tolist(), strict=True)
+            raw[topic] += [data[a:b] for a, b in bounds]
+            times[topic] += entries[:, 0].tolist()
+    return raw, times
+
+
+def read_run(stream: BinaryIO, topics: Iterable[str] | None = None) -> RunRecord:
+    """Rebuild the RunRecord of a slung log from `topics` (default: all of READ_TOPICS).
+
+    Reads through the MCAP summary and chunk index; fields of topics not read are empty arrays
+    of the right width ((0, 3), (0,), ...). /tf and /scene carry nothing the record lacks: asking
+    for them only checks they exist. Raises LogError (one line) for a file that is not MCAP, is
+    truncated or corrupt, was not written by slung, or lacks an asked-for topic.
+    """
+    reader, summary, metadata = _open(stream)
+    wanted = list(dict.fromkeys(READ_TOPICS if topics is None else topics))
+    present = {channel.topic for channel in summary.channels.values()}
+    for topic in wanted:
+        if topic not in present:
+            raise LogError(f"the log has no topic {topic}")
+    if "slung.scene" not in metadata:
+        raise LogError("not a slung run log: the MCAP file has no 'slung.scene' metadata")
+    scene = metadata["slung.scene"]
+
+    decode = [t for t in wanted if t in READ_TOPICS]
+    with _Wrapped("corrupt MCAP file"):
+        indexed = _read_indexed(stream, summary, decode) if decode else {}
+        raw, times = indexed if indexed is not None else _read_iter(reader, decode)
+        attachments = {a.name: bytes(a.data).decode() for a in reader.iter_attachments()}
+        phase_names = tuple(json.loads(scene.get("phase_names", "[]")))
+        path = np.array(json.loads(scene.get("reference_path_m", "[]")), float).reshape(-1, 3)
+        points = np.array(json.loads(scene.get("waypoints_m", "[]")), float).reshape(-1, 3)
+        cable_length_m = float(scene.get("cable_length_m", "1.0"))
+    msgs: dict[str, list[dict]] = {}
+    for topic, datas in raw.items():
+        if any(b < a for a, b in itertools.pairwise(times[topic])):
+            order = sorted(range(len(datas)), key=times[topic].__getitem__)
+            datas = [datas[k] for k in order]
+        with _Wrapped(f"{topic}: a message is not valid JSON"):
+            msgs[topic] = json.loads(b"[" + b",".join(datas) + b"]")
+
+    sample_topics = [t for t in decode if t != EVENTS_TOPIC]
+    counts = {t: len(msgs[t]) for t in sample_topics}
+    if len(set(counts.values())) > 1:
+        raise LogError(f"topics have different message counts: {counts}")
+    n = next(iter(counts.values()), 0)
+    time_s = _times_s(msgs[sample_topics[0]], sample_topics[0]) if sample_topics else np.zeros(0)
+
+    def vec(topic: str, name: str, keys: str = "xyz") -> np.ndarray:
+        if topic not in msgs:
+            return np.zeros((0, len(keys)))
+        return _column(msgs[topic], topic, name, keys)
+
+    def scal(topic: str, name: str) -> np.ndarray:
+        return _column(msgs[topic], topic, name) if topic in msgs else np.zeros(0)
+
+    names = list(phase_names)
+    phase_index = np.zeros(0, dtype=np.int64)
+    if "/reference" in msgs:
+        lookup = {name: k for k, name in enumerate(names)}
+        index = []
+        for m in msgs["/reference"]:
+            phase = _get(m, "/reference", "phase")
+            if phase not in lookup:  # a phase missing from slung.scene: keep it, in order seen
+                lookup[phase] = len(names)
+                names.append(phase)
+            index.append(lookup[phase])
+        phase_index = np.array(index, dtype=np.int64).reshape(n)
+
+    quat = vec("/quad", "orientation", "xyzw")
+    events = []
+    for m in msgs.get(EVENTS_TOPIC, []):
+        level = _get(m, EVENTS_TOPIC, "level")
+        t = _times_s([m], EVENTS_TOPIC)[0]
+        events.append(Event(
+            time_s=float(t),
+            level=EVENT_LEVELS[level - 1] if level in range(1, 6) else "info",
+            message=str(_get(m, EVENTS_TOPIC, "message")),
+            name=str(_get(m, EVENTS_TOPIC, "name")),
+        ))
+
+    return RunRecord(
+        time_s=time_s,
+        load_position_m=vec("/load", "position"),
+        load_velocity_mps=vec("/load", "velocity"),
+        load_position_error_m=vec("/load", "position_error"),
+        cable_direction=vec("/cable", "direction"),
+        cable_angular_velocity_radps=vec("/cable", "angular_velocity"),
+        swing_angle_deg=scal("/cable", "swing_angle_deg"),
+        tension_n=scal("/cable", "tension_n"),
+        quad_position_m=vec("/quad", "position"),
+        quad_velocity_mps=vec("/quad", "velocity"),
+        quad_orientation=quat[:, [3, 0, 1, 2]],
+        body_rate_radps=vec("/quad", "body_rate"),
+        tilt_deg=scal("/quad", "tilt_deg"),
+        force_n=vec("/control", "force"),
+        saturated_force_n=vec("/control", "saturated_force"),
+        thrust_n=scal("/control", "thrust_n"),
+        torque_nm=vec("/control", "torque"),
+        reference_position_m=vec("/reference", "position"),
+        reference_velocity_mps=vec("/reference", "velocity"),
+        reference_acceleration_mps2=vec("/reference", "acceleration"),
+        phase_index=phase_index,
+        phase_names=tuple(names),
+        events=tuple(events),
+        metadata=dict(metadata["slung.run"]),
+        mission_yaml=attachments.get("mission.yaml", ""),
+        mission_json=attachments.get("mission.json", ""),
+        cable_length_m=cable_length_m,
+        reference_path_m=path,
+        waypoints_m=points,
+    )
