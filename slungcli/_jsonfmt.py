@@ -15,25 +15,15 @@ So every number round-trips to 1e-9 absolute or relative, is valid JSON (no "+",
 ".5", no leading zeros) and has at most 21 characters. Non-finite values are rejected by the
 caller before they get here.
 
-Every function below is plain Python that numba compiles (`@njit(cache=True)`); with numba
-absent (or NUMBA_DISABLE_JIT=1) the same code runs as Python and gives identical bytes, because it
-uses only integer arithmetic, IEEE multiplication / division and a table of correctly rounded
-powers of ten (no log10 or pow whose last bit could differ between libm and LLVM).
+The functions below are the reference; slungcli/_cjson.c is their C port, which `encode_run`
+uses where the extension was built (`kernel.COMPILED`). Both give identical bytes, because they
+use only integer arithmetic, IEEE multiplication / division and a table of correctly rounded
+powers of ten (no log10 or pow whose last bit could differ between libraries).
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-try:
-    from numba import njit
-except ImportError:  # pragma: no cover - numba is a dependency; this keeps the code importable
-
-    def njit(*args, **kwargs):  # type: ignore[no-redef]
-        if len(args) == 1 and callable(args[0]) and not kwargs:
-            return args[0]
-        return lambda f: f
-
 
 # Correctly rounded float64 powers of ten, 1e0 .. 1e308 (parsed from decimal text).
 POW10 = np.array([float(f"1e{k}") for k in range(309)], dtype=np.float64)
@@ -50,19 +40,16 @@ STAMP_TEXT = b'{"sec":,"nsec":}'
 MESSAGE_HEADER_BYTES = 1 + 8 + 2 + 4 + 8 + 8
 
 
-# Indices and digit arithmetic use uint64: with signed indices numba adds a wrap-around test to
-# every array access (negative indices), which made the byte loops about five times slower.
+# Indices and digit arithmetic use uint64, as the C port does.
 _U0 = np.uint64(0)
 _U1 = np.uint64(1)
 _U10 = np.uint64(10)
 _E9 = np.uint64(1_000_000_000)
 _ZERO = np.uint8(48)
-# int64 constants for helper arguments: numba compiles a helper once per distinct literal
-# argument (put_le(..., 2) and put_le(..., 8) would be two compilations).
+# int64 constants for helper arguments.
 _I0, _I2, _I4, _I7, _I8, _I15, _I16 = (np.int64(k) for k in (0, 2, 4, 7, 8, 15, 16))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def put_uint(out, pos, k):
     """Write the integer k (a uint64) in decimal at out[pos:]; return the new position."""
     u = k
@@ -82,7 +69,6 @@ def put_uint(out, pos, k):
     return np.int64(end)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def put_fraction(out, pos, f):
     """Write "." and the 9-digit fraction f (0 < f < 1e9), trailing zeros trimmed."""
     u = np.uint64(f)
@@ -101,7 +87,6 @@ def put_fraction(out, pos, f):
     return np.int64(end)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def put_num(out, pos, v, p10):
     """Write the finite float v in slung's JSON number format (module docstring) at out[pos:]."""
     a = -v if v < 0.0 else v
@@ -135,7 +120,6 @@ def put_num(out, pos, v, p10):
     return pos
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def put_le(out, pos, value, nbytes):
     """Write the non-negative integer value as nbytes little-endian bytes."""
     u = np.uint64(value)
@@ -146,7 +130,6 @@ def put_le(out, pos, value, nbytes):
     return pos + nbytes
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def put_bytes(out, pos, src, a, b):
     """Copy src[a:b] to out[pos:]; return the new position."""
     n = np.uint64(b - a)
@@ -159,7 +142,6 @@ def put_bytes(out, pos, src, a, b):
     return pos + (b - a)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
 def render(
     values, ts_sec, ts_nsec, log_ns, phase, str_blob, str_off,
     const_blob, piece_off, piece_len, piece_slot, chan_piece, chan_id,
@@ -228,6 +210,5 @@ def render(
 def format_number(v: float) -> str:
     """`v` in slung's JSON number format (module docstring); pure Python, for constant text."""
     buf = np.zeros(MAX_NUMBER_CHARS + 4, np.uint8)
-    put = getattr(put_num, "py_func", put_num)
-    end = put(buf, 0, float(v), POW10)
+    end = put_num(buf, 0, float(v), POW10)
     return buf[:end].tobytes().decode("ascii")

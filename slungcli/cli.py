@@ -401,8 +401,9 @@ def _read_log(path: Path):
 
 @app.command()
 def analyze(
-    runs: Annotated[list[Path], typer.Argument(
-        help="Log(s) written by `slung sim`. Two or more: compare them.", show_default=False)],
+    runs: Annotated[list[Path] | None, typer.Argument(
+        help="Log(s) written by `slung sim`. Two or more: compare them.",
+        show_default=False)] = None,
     json_out: Annotated[str | None, typer.Option(
         "--json", help="Write every metric, the limits and the verdict as JSON to FILE "
         "(- for stdout).", show_default=False, metavar="FILE")] = None,
@@ -443,6 +444,8 @@ def analyze(
             info = analysis.metric_info(name)
             print(f"{name:<34} {info.unit if info else '':<8} {info.description if info else ''}")
         return
+    if not runs:
+        fail("give the log(s) to analyze (written by `slung sim`), or --list-metrics")
     for value, flag in ((residual_window, "--residual-window"),
                         (swing_threshold, "--swing-threshold"), (tolerance, "--tolerance")):
         if not (math.isfinite(value) and value > 0):
@@ -451,19 +454,34 @@ def analyze(
         if path is not None:
             if path.suffix.lower() != suffix:
                 fail(f"{path}: {flag} must end in {suffix}")
+            if path.is_dir():
+                fail(f"{path}: {flag} is a folder; give a file name")
             check_folder(path)
     if json_out not in (None, "-"):
+        if Path(json_out).is_dir():
+            fail(f"{json_out}: --json is a folder; give a file name (or - for stdout)")
         check_folder(Path(json_out))
-    if plots is not None and plots.exists() and not plots.is_dir():
-        fail(f"{plots}: --plots must be a folder")
+    if plots is not None:
+        # the nearest existing path on the way up must be a folder, or mkdir fails at the end
+        existing = next(p for p in (plots, *plots.parents) if p.exists())
+        if not existing.is_dir():
+            fail(f"{plots}: --plots must be a folder" if existing == plots
+                 else f"{plots}: --plots: {existing} is a file, not a folder")
     try:
         cli_criteria = report.parse_limit_options(max_limits or (), min_limits or ())
         file_criteria = {}
         if criteria_file is not None:
+            if criteria_file.is_dir():
+                fail(f"{criteria_file}: is a folder, not a criteria file")
             if not criteria_file.is_file():
                 fail(f"{criteria_file}: no such file")
-            file_criteria = report.parse_criteria_yaml(
-                criteria_file.read_text(encoding="utf-8"), str(criteria_file))
+            try:
+                text = criteria_file.read_text(encoding="utf-8")
+            except UnicodeDecodeError:
+                fail(f"{criteria_file}: not a UTF-8 text file (a criteria file is YAML)")
+            except OSError as exc:
+                fail(f"{criteria_file}: cannot read: {exc.strerror}")
+            file_criteria = report.parse_criteria_yaml(text, str(criteria_file))
     except report.CriteriaError as exc:
         fail(str(exc))
     records = [_read_log(path) for path in runs]
@@ -501,8 +519,7 @@ def analyze(
         document = report.comparison_document(
             metrics_list, labels, missions=missions, metadatas=[r[1].metadata for r in results],
             verdicts=verdicts)
-        xml = "\n".join(report.junit_xml(v, r[1].metadata) for r, v in
-                        zip(results, verdicts, strict=True)) if junit else ""
+        xml = ""  # merged below, one suite per run
     if json_out is not None:
         text = report.to_json(document)
         if json_out == "-":
@@ -511,12 +528,18 @@ def analyze(
             write_atomic(Path(json_out), text.encode())
     if junit is not None:
         if len(results) > 1:
-            xml = _merge_junit([report.junit_xml(r[5], r[1].metadata) for r in results])
+            # each suite named by its run's label: compared runs often fly the same mission
+            xml = _merge_junit([report.junit_xml(r[5], r[1].metadata,
+                                                 suite_name=f"slung analyze {label}")
+                                for r, label in zip(results, _labels(runs), strict=True)])
         write_atomic(junit, xml.encode())
     if plots is not None:
         from slungcli import plots as figures
 
-        plots.mkdir(parents=True, exist_ok=True)
+        try:
+            plots.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            fail(f"{plots}: cannot create the folder: {exc.strerror}")
         if len(results) == 1:
             path, record, params, metrics, _, verdict = results[0]
             written = figures.write_plots(record, metrics, plots, params=params,

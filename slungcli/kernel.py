@@ -36,6 +36,14 @@ def _load() -> ctypes.CDLL | None:
     lib.slung_control.argtypes = [_double_p, _double_p, _double_p, _double_p]
     lib.slung_plant_derivative.restype = None
     lib.slung_plant_derivative.argtypes = [_double_p, dbl, dbl, dbl, dbl, _double_p, _double_p]
+    lib.slung_scan_numbers.restype = i64
+    lib.slung_scan_numbers.argtypes = [ctypes.c_char_p, i64, _double_p, i64]
+    u8 = ctypes.POINTER(ctypes.c_uint8)
+    lib.slung_render.restype = i64
+    lib.slung_render.argtypes = [_double_p, i64, _int64_p, _int64_p, _int64_p, _int64_p, u8,
+                                 _int64_p, u8, _int64_p, _int64_p, _int64_p, _int64_p,
+                                 _int64_p, i64, u8, _int64_p, _int64_p, u8, _double_p, i64, i64,
+                                 i64, i64, u8, u8, _int64_p]
     return lib
 
 
@@ -51,6 +59,33 @@ def _d(a: np.ndarray):
 def _i(a: np.ndarray):
     assert a.dtype == np.int64 and a.flags.c_contiguous
     return a.ctypes.data_as(_int64_p)
+
+
+def _u8(a: np.ndarray):
+    assert a.dtype == np.uint8 and a.flags.c_contiguous
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_uint8))
+
+
+def scan_numbers(text: bytes, expected: int) -> np.ndarray | None:
+    """Every number in the JSON text, in order (strings skipped); None without the C library."""
+    if _LIB is None:
+        return None
+    out = np.empty(expected, dtype=np.float64)
+    n = _LIB.slung_scan_numbers(text, len(text), _d(out), expected)
+    return out if n == expected else np.empty(n)
+
+
+def render(values, ts_sec, ts_nsec, log_ns, phase, str_blob, str_off, const_blob, piece_off,
+           piece_len, piece_slot, chan_piece, chan_id, ev_blob, ev_off, ev_before, stamp, p10,
+           i0, i1, e0, e1, scratch, out, msg_off) -> int:
+    """_jsonfmt.render, compiled (the caller checks COMPILED first)."""
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    return _LIB.slung_render(
+        _d(values), values.shape[1], _i(ts_sec), _i(ts_nsec), _i(log_ns), _i(phase),
+        _u8(str_blob), _i(str_off), _u8(const_blob), _i(piece_off), _i(piece_len),
+        _i(piece_slot), _i(chan_piece), _i(chan_id), chan_id.shape[0], _u8(ev_blob),
+        _i(ev_off), _i(ev_before), _u8(stamp), _d(p10), i0, i1, e0, e1, _u8(scratch),
+        _u8(out), _i(msg_off))
 
 
 def rk4_run(x, p, dt, step_start, step_end, n_steps, log_every, mode, ref_table, tolerances,

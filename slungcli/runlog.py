@@ -35,6 +35,7 @@ import functools
 import itertools
 import json
 import operator
+import re
 import struct
 import threading
 import zlib
@@ -46,6 +47,7 @@ from typing import Any, BinaryIO
 import numpy as np
 import zstandard
 
+from slungcli import _jsonfmt
 from slungcli.record import EVENT_LEVELS, Event, RunRecord
 
 EPOCH_S = 1_767_225_600  # 2026-01-01T00:00:00Z: simulated t = 0 (never 0, which tools mishandle)
@@ -392,9 +394,7 @@ def _pieces(obj: Any, ncol: int, out: list) -> None:
     elif isinstance(obj, int):
         out.append(str(obj))
     elif isinstance(obj, float):
-        from slungcli._jsonfmt import format_number  # imports numba: the writer's only
-
-        out.append(format_number(obj))
+        out.append(_jsonfmt.format_number(obj))
     else:
         out.append(json.dumps(obj))
 
@@ -542,7 +542,7 @@ class _Kernel:
         self.piece_off = np.concatenate([[0], np.cumsum(self.piece_len)[:-1]]).astype(np.int64)
         self.piece_slot = np.array(piece_slot, dtype=np.int64)
         self.chan_piece = np.array(chan_piece, dtype=np.int64)
-        # Writable copies: a read-only array is another type for numba, so another compilation.
+        # Contiguous writable copies: what the C renderer takes.
         self.const_blob = np.frombuffer(b"".join(const_parts), dtype=np.uint8).copy()
         self.stamp = np.frombuffer(_jsonfmt.STAMP_TEXT, dtype=np.uint8).copy()
         phases = [json.dumps(name).encode() for name in record.phase_names] or [b'""']
@@ -637,11 +637,10 @@ def encode_run(record: RunRecord) -> bytes:
 
     Raises ValueError if the record holds NaN or Infinity, or arrays of the wrong shape.
     """
-    # Imported here, not at the top: numba (which _jsonfmt imports) costs a few tenths of a
-    # second to import, and readers of logs (slung analyze) do not need it.
-    from slungcli import _jsonfmt
+    from slungcli import kernel
 
-    return _encode(record, _jsonfmt.render)
+    # the compiled renderer (slungcli/_cjson.c) where it was built; the same bytes either way
+    return _encode(record, kernel.render if kernel.COMPILED else _jsonfmt.render)
 
 
 def _encode(record: RunRecord, render: Any) -> bytes:
@@ -847,6 +846,99 @@ def _times_s(messages: list[dict], topic: str) -> np.ndarray:
     return (stamps[:, 0] * 1_000_000_000 + stamps[:, 1] - EPOCH_NS) / 1e9
 
 
+class _Table:
+    """The messages of one topic, decoded: numeric fields as columns, strings on demand."""
+
+    def __init__(self, topic: str, messages: list[dict]) -> None:
+        self.topic = topic
+        self.messages = messages
+        self.n = len(messages)
+
+    def column(self, name: str, keys: str = "") -> np.ndarray:
+        return _column(self.messages, self.topic, name, keys)
+
+    def strings(self, name: str) -> list[str]:
+        values = [_get(m, self.topic, name) for m in self.messages]
+        if not all(isinstance(v, str) for v in values):
+            raise LogError(f"{self.topic}: a message's {name} is not a string")
+        return values
+
+    def times_s(self) -> np.ndarray:
+        return _times_s(self.messages, self.topic)
+
+
+class _ScannedTable(_Table):
+    """A topic whose messages all have the layout of the first one (as slung writes them).
+
+    The numbers of all messages are scanned in one pass of the compiled scanner and laid out
+    as a matrix, one column per numeric field in the order the first message has them; this is
+    ~20x faster than json.loads, which builds a dict per message. Strings are cut out by field.
+    """
+
+    def __init__(self, topic: str, datas: list[bytes], first: dict, matrix: np.ndarray) -> None:
+        super().__init__(topic, [])
+        self.n = matrix.shape[0]
+        self.datas = datas
+        self.matrix = matrix
+        self.index = {path: k for k, path in enumerate(_numeric_paths(first))}
+
+    def column(self, name: str, keys: str | tuple[str, ...] = "") -> np.ndarray:
+        paths = [(name, key) for key in keys] if keys else [(name,)]
+        try:
+            cols = [self.index[path] for path in paths]
+        except KeyError:
+            raise LogError(f"{self.topic}: a message lacks a number {name} {keys}") from None
+        return self.matrix[:, cols[0]].copy() if not keys else self.matrix[:, cols].copy()
+
+    def strings(self, name: str) -> list[str]:
+        pattern = re.compile(b'"' + re.escape(name.encode()) + rb'":("(?:[^"\\]|\\.)*")')
+        decoded: dict[bytes, str] = {}
+        out = []
+        for data in self.datas:
+            found = pattern.search(data)
+            if found is None:
+                raise LogError(f"{self.topic}: a message lacks the field {name}")
+            text = found.group(1)
+            if text not in decoded:
+                decoded[text] = json.loads(text)
+            out.append(decoded[text])
+        return out
+
+    def times_s(self) -> np.ndarray:
+        stamps = self.column("timestamp", ("sec", "nsec")).astype(np.int64)
+        return (stamps[:, 0] * 1_000_000_000 + stamps[:, 1] - EPOCH_NS) / 1e9
+
+
+def _numeric_paths(message: dict, prefix: tuple = ()) -> list[tuple]:
+    """The numeric leaves of a decoded message, in text order (json keeps the key order)."""
+    out: list[tuple] = []
+    for key, value in message.items():
+        if isinstance(value, dict):
+            out += _numeric_paths(value, (*prefix, key))
+        elif isinstance(value, bool) or not isinstance(value, int | float):
+            if isinstance(value, list):
+                return []  # arrays: not a fixed layout
+        else:
+            out.append((*prefix, key))
+    return out
+
+
+def _table(topic: str, datas: list[bytes]) -> _Table:
+    """Decode one topic's messages: scanned when the compiled scanner is there and every message
+    has the first one's layout, json.loads otherwise."""
+    from slungcli import kernel
+
+    if datas and kernel.COMPILED:
+        first = json.loads(datas[0])
+        paths = _numeric_paths(first)
+        if paths:
+            blob = b"\n".join(datas)
+            numbers = kernel.scan_numbers(blob, len(datas) * len(paths))
+            if numbers is not None and numbers.size == len(datas) * len(paths):
+                return _ScannedTable(topic, datas, first, numbers.reshape(len(datas), -1))
+    return _Table(topic, json.loads(b"[" + b",".join(datas) + b"]"))
+
+
 def _read_iter(reader: Any, topics: list[str]) -> tuple[dict, dict]:
     """Message data and log times per topic through mcap's iter_messages (any MCAP)."""
     raw: dict[str, list[bytes]] = {t: [] for t in topics}
@@ -926,6 +1018,15 @@ def read_run(stream: BinaryIO, topics: Iterable[str] | None = None) -> RunRecord
     """
     reader, summary, metadata = _open(stream)
     wanted = list(dict.fromkeys(READ_TOPICS if topics is None else topics))
+    # Anything unexpected in a message (a string where a number belongs, ...) is a LogError too.
+    with _Wrapped("not a valid slung run log"):
+        return _rebuild(stream, reader, summary, metadata, wanted)
+
+
+def _rebuild(
+    stream: BinaryIO, reader: Any, summary: Any, metadata: dict, wanted: list[str]
+) -> RunRecord:
+    """read_run after the file checks: decode the wanted topics into a RunRecord."""
     present = {channel.topic for channel in summary.channels.values()}
     for topic in wanted:
         if topic not in present:
@@ -936,43 +1037,46 @@ def read_run(stream: BinaryIO, topics: Iterable[str] | None = None) -> RunRecord
 
     decode = [t for t in wanted if t in READ_TOPICS]
     with _Wrapped("corrupt MCAP file"):
-        indexed = _read_indexed(stream, summary, decode) if decode else {}
+        indexed = _read_indexed(stream, summary, decode) if decode else ({}, {})
         raw, times = indexed if indexed is not None else _read_iter(reader, decode)
         attachments = {a.name: bytes(a.data).decode() for a in reader.iter_attachments()}
         phase_names = tuple(json.loads(scene.get("phase_names", "[]")))
         path = np.array(json.loads(scene.get("reference_path_m", "[]")), float).reshape(-1, 3)
         points = np.array(json.loads(scene.get("waypoints_m", "[]")), float).reshape(-1, 3)
         cable_length_m = float(scene.get("cable_length_m", "1.0"))
-    msgs: dict[str, list[dict]] = {}
+    tables: dict[str, _Table] = {}
+    events_msgs: list[dict] = []
     for topic, datas in raw.items():
         if any(b < a for a, b in itertools.pairwise(times[topic])):
             order = sorted(range(len(datas)), key=times[topic].__getitem__)
             datas = [datas[k] for k in order]
         with _Wrapped(f"{topic}: a message is not valid JSON"):
-            msgs[topic] = json.loads(b"[" + b",".join(datas) + b"]")
+            if topic == EVENTS_TOPIC:
+                events_msgs = json.loads(b"[" + b",".join(datas) + b"]")
+            else:
+                tables[topic] = _table(topic, datas)
 
     sample_topics = [t for t in decode if t != EVENTS_TOPIC]
-    counts = {t: len(msgs[t]) for t in sample_topics}
+    counts = {t: tables[t].n for t in sample_topics}
     if len(set(counts.values())) > 1:
         raise LogError(f"topics have different message counts: {counts}")
     n = next(iter(counts.values()), 0)
-    time_s = _times_s(msgs[sample_topics[0]], sample_topics[0]) if sample_topics else np.zeros(0)
+    time_s = tables[sample_topics[0]].times_s() if sample_topics else np.zeros(0)
 
     def vec(topic: str, name: str, keys: str = "xyz") -> np.ndarray:
-        if topic not in msgs:
+        if topic not in tables:
             return np.zeros((0, len(keys)))
-        return _column(msgs[topic], topic, name, keys)
+        return tables[topic].column(name, keys)
 
     def scal(topic: str, name: str) -> np.ndarray:
-        return _column(msgs[topic], topic, name) if topic in msgs else np.zeros(0)
+        return tables[topic].column(name) if topic in tables else np.zeros(0)
 
     names = list(phase_names)
     phase_index = np.zeros(0, dtype=np.int64)
-    if "/reference" in msgs:
+    if "/reference" in tables:
         lookup = {name: k for k, name in enumerate(names)}
         index = []
-        for m in msgs["/reference"]:
-            phase = _get(m, "/reference", "phase")
+        for phase in tables["/reference"].strings("phase"):
             if phase not in lookup:  # a phase missing from slung.scene: keep it, in order seen
                 lookup[phase] = len(names)
                 names.append(phase)
@@ -981,7 +1085,7 @@ def read_run(stream: BinaryIO, topics: Iterable[str] | None = None) -> RunRecord
 
     quat = vec("/quad", "orientation", "xyzw")
     events = []
-    for m in msgs.get(EVENTS_TOPIC, []):
+    for m in events_msgs:
         level = _get(m, EVENTS_TOPIC, "level")
         t = _times_s([m], EVENTS_TOPIC)[0]
         events.append(Event(

@@ -134,13 +134,14 @@ def test_number_format_round_trips_and_is_json() -> None:
         assert abs(back - v) <= TOL * max(1.0, abs(v)), (v, text)
 
 
-def test_pure_python_gives_identical_bytes(monkeypatch: pytest.MonkeyPatch) -> None:
-    small = make_record(n=12)
-    compiled = encode_run(small)
-    for name in ("put_uint", "put_fraction", "put_num", "put_le", "put_bytes", "render"):
-        function = getattr(_jsonfmt, name)
-        monkeypatch.setattr(_jsonfmt, name, getattr(function, "py_func", function))
-    assert runlog._encode(small, _jsonfmt.render) == compiled
+def test_pure_python_gives_identical_bytes() -> None:
+    """The C renderer (slungcli/_cjson.c) and its Python reference write the same bytes."""
+    from slungcli import kernel
+
+    if not kernel.COMPILED:
+        pytest.skip("the compiled extension is not built here: nothing to compare against")
+    small = make_record(n=40)
+    assert runlog._encode(small, kernel.render) == runlog._encode(small, _jsonfmt.render)
 
 
 # ------------------------------------------------------------------------ MCAP structure
@@ -399,6 +400,8 @@ def test_read_run_subset_of_topics(record: RunRecord, data: bytes) -> None:
     assert back.load_position_m.shape == (0, 3) and back.quad_orientation.shape == (0, 4)
     assert back.thrust_n.shape == (0,) and back.phase_index.shape == (0,)
     assert back.events == () and back.phase_names == record.phase_names
+    only_tf = read_run(io.BytesIO(data), topics=["/tf", "/scene"])  # present, nothing decoded
+    assert only_tf.n_samples == 0 and only_tf.metadata == record.metadata
 
 
 def test_read_metadata_and_attachments(record: RunRecord, data: bytes) -> None:
@@ -563,6 +566,32 @@ def _foreign_mcap(metadata: dict[str, str] | None, topics: tuple[str, ...]) -> b
         writer.add_metadata("slung.run", metadata)
     writer.finish()
     return out.getvalue()
+
+
+def test_odd_message_content_is_a_log_error(record: RunRecord, data: bytes) -> None:
+    """A message whose fields have the wrong type: LogError, never a raw TypeError."""
+    reader = make_reader(io.BytesIO(data))
+    summary = reader.get_summary()
+    out = io.BytesIO()
+    writer = Writer(out)
+    writer.start()
+    ids = {}
+    for channel in summary.channels.values():
+        sid = writer.register_schema("x", "jsonschema", b"{}")
+        ids[channel.id] = writer.register_channel(channel.topic, "json", sid)
+    for _, channel, m in reader.iter_messages():
+        body = m.data
+        if channel.topic == "/reference":
+            body = body.replace(b'"phase":"waypoint 1"', b'"phase":{"a":1}')
+        if channel.topic == "/cable":
+            body = body.replace(b'"tension_n":', b'"tension_n":"x",":":')
+        writer.add_message(ids[channel.id], m.log_time, body, m.publish_time, m.sequence)
+    for meta in reader.iter_metadata():
+        writer.add_metadata(meta.name, meta.metadata)
+    writer.finish()
+    broken = out.getvalue()
+    assert "/cable" in _one_line_log_error(broken, ["/cable"])
+    _one_line_log_error(broken, ["/reference"])
 
 
 def test_mcap_not_written_by_slung() -> None:
