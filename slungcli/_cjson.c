@@ -116,30 +116,59 @@ int64_t slung_render(const double *values, int64_t ncol, const int64_t *ts_sec,
     return pos;
 }
 
-/*
- * _jsonfmt.scan_numbers: the numbers of one JSON text in order of appearance, skipping strings
- * (keys and values), into out; returns how many there were (it may exceed max_out: then only
- * max_out were stored). strtod is correctly rounded, as Python's float() is.
- */
-int64_t slung_scan_numbers(const char *text, int64_t length, double *out, int64_t max_out) {
-    int64_t n = 0, i = 0;
+/* A number of slung's own format (at most 15 significant digits, no exponent beyond 1e22) is
+ * converted exactly: an exact integer times or over an exact power of ten, one IEEE operation,
+ * hence correctly rounded like strtod. Anything else goes to strtod. */
+static const double EXACT_POW10[23] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10,
+                                       1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19,
+                                       1e20, 1e21, 1e22};
+
+static double parse_number(const char *s, int64_t len) {
+    int64_t i = 0;
+    int negative = 0, digits = 0, frac = 0, seen_point = 0;
+    uint64_t mantissa = 0;
+    if (i < len && s[i] == '-') { negative = 1; i++; }
+    for (; i < len; i++) {
+        char c = s[i];
+        if (c >= '0' && c <= '9') {
+            if (mantissa != 0 || c != '0') digits++;
+            if (digits > 15) break;
+            mantissa = mantissa * 10 + (uint64_t)(c - '0');
+            if (seen_point) frac++;
+        } else if (c == '.' && !seen_point) {
+            seen_point = 1;
+        } else {
+            break;
+        }
+    }
+    if (i == len && frac <= 22) {
+        double value = frac ? (double)mantissa / EXACT_POW10[frac] : (double)mantissa;
+        return negative ? -value : value;
+    }
     char buffer[64];
-    while (i < length) {
+    int64_t n = len < 63 ? len : 63;
+    memcpy(buffer, s, (size_t)n);
+    buffer[n] = 0;
+    return strtod(buffer, NULL);
+}
+
+static int is_number_char(char c) {
+    return (c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.' || c == 'e' || c == 'E';
+}
+
+/* The numbers of text[a:b] in order (strings skipped) into out; returns how many there were. */
+static int64_t scan_span(const char *text, int64_t a, int64_t b, double *out, int64_t max_out) {
+    int64_t n = 0, i = a;
+    while (i < b) {
         char c = text[i];
         if (c == '"') {
             i++;
-            while (i < length && text[i] != '"') i += text[i] == '\\' ? 2 : 1;
+            while (i < b && text[i] != '"') i += text[i] == '\\' ? 2 : 1;
             i++;
         } else if (c == '-' || (c >= '0' && c <= '9')) {
             int64_t j = i;
-            while (j < length && (text[j] == '-' || text[j] == '+' || text[j] == '.'
-                                  || text[j] == 'e' || text[j] == 'E'
-                                  || (text[j] >= '0' && text[j] <= '9')))
-                j++;
-            int64_t len = j - i < 63 ? j - i : 63;
-            memcpy(buffer, text + i, (size_t)len);
-            buffer[len] = 0;
-            if (n < max_out) out[n] = strtod(buffer, NULL);
+            while (j < b && is_number_char(text[j])) j++;
+            if (n < max_out) out[n] = parse_number(text + i, j - i);
             n++;
             i = j;
         } else {
@@ -147,4 +176,50 @@ int64_t slung_scan_numbers(const char *text, int64_t length, double *out, int64_
         }
     }
     return n;
+}
+
+/*
+ * The numbers of n messages buf[starts[k]:ends[k]], per_msg each, into out (n x per_msg).
+ * Returns -1 when every message had exactly per_msg numbers, else the first message that did
+ * not (the caller then decodes the messages one by one).
+ */
+int64_t slung_scan_messages(const char *buf, const int64_t *starts, const int64_t *ends,
+                            int64_t n, int64_t per_msg, double *out) {
+    for (int64_t k = 0; k < n; k++) {
+        if (scan_span(buf, starts[k], ends[k], out + k * per_msg, per_msg) != per_msg) return k;
+    }
+    return -1;
+}
+
+/*
+ * Where the string value of "key" is in each message: value_start/value_end bracket the JSON
+ * string with its quotes. Returns -1 when every message has one, else the first that does not.
+ */
+int64_t slung_find_strings(const char *buf, const int64_t *starts, const int64_t *ends,
+                           int64_t n, const char *key, int64_t key_len, int64_t *value_start,
+                           int64_t *value_end) {
+    for (int64_t k = 0; k < n; k++) {
+        int64_t i = starts[k], b = ends[k], found = -1;
+        while (i + key_len + 3 <= b) {
+            if (buf[i] == '"' && memcmp(buf + i + 1, key, (size_t)key_len) == 0
+                && buf[i + 1 + key_len] == '"' && buf[i + 2 + key_len] == ':'
+                && buf[i + 3 + key_len] == '"') {
+                found = i + 3 + key_len;
+                break;
+            }
+            i++;
+        }
+        if (found < 0) return k;
+        int64_t j = found + 1;
+        while (j < b && buf[j] != '"') j += buf[j] == '\\' ? 2 : 1;
+        if (j >= b) return k;
+        value_start[k] = found;
+        value_end[k] = j + 1;
+    }
+    return -1;
+}
+
+/* Every number of a JSON text in order (strings skipped); returns the count. */
+int64_t slung_scan_numbers(const char *text, int64_t length, double *out, int64_t max_out) {
+    return scan_span(text, 0, length, out, max_out);
 }

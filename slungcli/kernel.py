@@ -38,6 +38,12 @@ def _load() -> ctypes.CDLL | None:
     lib.slung_plant_derivative.argtypes = [_double_p, dbl, dbl, dbl, dbl, _double_p, _double_p]
     lib.slung_scan_numbers.restype = i64
     lib.slung_scan_numbers.argtypes = [ctypes.c_char_p, i64, _double_p, i64]
+    lib.slung_scan_messages.restype = i64
+    lib.slung_scan_messages.argtypes = [ctypes.c_char_p, _int64_p, _int64_p, i64, i64,
+                                        _double_p]
+    lib.slung_find_strings.restype = i64
+    lib.slung_find_strings.argtypes = [ctypes.c_char_p, _int64_p, _int64_p, i64,
+                                       ctypes.c_char_p, i64, _int64_p, _int64_p]
     u8 = ctypes.POINTER(ctypes.c_uint8)
     lib.slung_render.restype = i64
     lib.slung_render.argtypes = [_double_p, i64, _int64_p, _int64_p, _int64_p, _int64_p, u8,
@@ -73,6 +79,26 @@ def scan_numbers(text: bytes, expected: int) -> np.ndarray | None:
     out = np.empty(expected, dtype=np.float64)
     n = _LIB.slung_scan_numbers(text, len(text), _d(out), expected)
     return out if n == expected else np.empty(n)
+
+
+def scan_messages(data: bytes, starts: np.ndarray, ends: np.ndarray, per_message: int,
+                  out: np.ndarray) -> int:
+    """The numbers of messages data[starts[k]:ends[k]] into out (n, per_message); -1 when each
+    had exactly per_message numbers, else the first message that did not."""
+    return _LIB.slung_scan_messages(data, _i(starts), _i(ends), starts.shape[0], per_message,
+                                    _d(out))
+
+
+def find_strings(data: bytes, starts: np.ndarray, ends: np.ndarray, key: str
+                 ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Where the JSON string value of `key` lies in each message (quotes included), or None if
+    a message has none."""
+    n = starts.shape[0]
+    value_start, value_end = np.empty(n, np.int64), np.empty(n, np.int64)
+    raw = key.encode()
+    bad = _LIB.slung_find_strings(data, _i(starts), _i(ends), n, raw, len(raw), _i(value_start),
+                                  _i(value_end))
+    return (value_start, value_end) if bad < 0 else None
 
 
 def render(values, ts_sec, ts_nsec, log_ns, phase, str_blob, str_off, const_blob, piece_off,

@@ -32,10 +32,8 @@ through `mcap.reader.make_reader`. The same RunRecord always gives the same byte
 from __future__ import annotations
 
 import functools
-import itertools
 import json
 import operator
-import re
 import struct
 import threading
 import zlib
@@ -870,15 +868,18 @@ class _Table:
 class _ScannedTable(_Table):
     """A topic whose messages all have the layout of the first one (as slung writes them).
 
-    The numbers of all messages are scanned in one pass of the compiled scanner and laid out
-    as a matrix, one column per numeric field in the order the first message has them; this is
-    ~20x faster than json.loads, which builds a dict per message. Strings are cut out by field.
+    The numbers of all messages are scanned by the compiled scanner straight out of the
+    decompressed chunks and laid out as a matrix, one column per numeric field in the order the
+    first message has them: ~20x faster than json.loads, which builds a dict per message.
+    Strings are located by key, and decoded once per distinct value.
     """
 
-    def __init__(self, topic: str, datas: list[bytes], first: dict, matrix: np.ndarray) -> None:
+    def __init__(self, topic: str, segments: list[_Segment], order: np.ndarray | None,
+                 first: dict, matrix: np.ndarray) -> None:
         super().__init__(topic, [])
         self.n = matrix.shape[0]
-        self.datas = datas
+        self.segments = segments
+        self.order = order
         self.matrix = matrix
         self.index = {path: k for k, path in enumerate(_numeric_paths(first))}
 
@@ -891,22 +892,31 @@ class _ScannedTable(_Table):
         return self.matrix[:, cols[0]].copy() if not keys else self.matrix[:, cols].copy()
 
     def strings(self, name: str) -> list[str]:
-        pattern = re.compile(b'"' + re.escape(name.encode()) + rb'":("(?:[^"\\]|\\.)*")')
+        from slungcli import kernel
+
         decoded: dict[bytes, str] = {}
-        out = []
-        for data in self.datas:
-            found = pattern.search(data)
-            if found is None:
-                raise LogError(f"{self.topic}: a message lacks the field {name}")
-            text = found.group(1)
-            if text not in decoded:
-                decoded[text] = json.loads(text)
-            out.append(decoded[text])
-        return out
+        out: list[str] = []
+        for seg in self.segments:
+            where = kernel.find_strings(seg.data, seg.starts, seg.ends, name)
+            if where is None:
+                raise LogError(f"{self.topic}: a message lacks the string field {name}")
+            data = seg.data
+            for a, b in zip(where[0].tolist(), where[1].tolist(), strict=True):
+                text = data[a:b]
+                value = decoded.get(text)
+                if value is None:
+                    value = decoded[text] = json.loads(text)
+                out.append(value)
+        return out if self.order is None else [out[k] for k in self.order.tolist()]
 
     def times_s(self) -> np.ndarray:
         stamps = self.column("timestamp", ("sec", "nsec")).astype(np.int64)
         return (stamps[:, 0] * 1_000_000_000 + stamps[:, 1] - EPOCH_NS) / 1e9
+
+
+def _messages(segments: list[_Segment], order: np.ndarray | None) -> list[bytes]:
+    datas = [d for seg in segments for d in seg.messages()]
+    return datas if order is None else [datas[k] for k in order.tolist()]
 
 
 def _numeric_paths(message: dict, prefix: tuple = ()) -> list[tuple]:
@@ -923,23 +933,51 @@ def _numeric_paths(message: dict, prefix: tuple = ()) -> list[tuple]:
     return out
 
 
-def _table(topic: str, datas: list[bytes]) -> _Table:
+def _table(topic: str, segments: list[_Segment], order: np.ndarray | None) -> _Table:
     """Decode one topic's messages: scanned when the compiled scanner is there and every message
     has the first one's layout, json.loads otherwise."""
     from slungcli import kernel
 
-    if datas and kernel.COMPILED:
-        first = json.loads(datas[0])
+    segments = [seg for seg in segments if seg.starts.size]
+    n = sum(seg.starts.size for seg in segments)
+    if n and kernel.COMPILED:
+        head = segments[0]
+        first = json.loads(head.data[int(head.starts[0]):int(head.ends[0])])
         paths = _numeric_paths(first)
         if paths:
-            blob = b"\n".join(datas)
-            numbers = kernel.scan_numbers(blob, len(datas) * len(paths))
-            if numbers is not None and numbers.size == len(datas) * len(paths):
-                return _ScannedTable(topic, datas, first, numbers.reshape(len(datas), -1))
-    return _Table(topic, json.loads(b"[" + b",".join(datas) + b"]"))
+            matrix = np.empty((n, len(paths)))
+            row = 0
+            for seg in segments:
+                m = seg.starts.size
+                if kernel.scan_messages(seg.data, seg.starts, seg.ends, len(paths),
+                                        matrix[row:row + m]) >= 0:
+                    break  # a message with another layout: decode them all as JSON
+                row += m
+            else:
+                if order is not None:
+                    matrix = matrix[order]
+                return _ScannedTable(topic, segments, order, first, matrix)
+    return _Table(topic, json.loads(b"[" + b",".join(_messages(segments, order)) + b"]"))
 
 
-def _read_iter(reader: Any, topics: list[str]) -> tuple[dict, dict]:
+class _Segment:
+    """Messages of one topic inside one buffer: data[starts[k]:ends[k]], logged at times[k]."""
+
+    def __init__(self, data: bytes, starts: np.ndarray, ends: np.ndarray, times: np.ndarray):
+        self.data, self.starts, self.ends, self.times = data, starts, ends, times
+
+    def messages(self) -> list[bytes]:
+        data = self.data
+        return [data[a:b] for a, b in zip(self.starts.tolist(), self.ends.tolist(), strict=True)]
+
+
+def _segment_of(datas: list[bytes], times: list[int]) -> _Segment:
+    lengths = np.array([len(d) for d in datas], dtype=np.int64)
+    ends = np.cumsum(lengths)
+    return _Segment(b"".join(datas), ends - lengths, ends, np.array(times, dtype=np.int64))
+
+
+def _read_iter(reader: Any, topics: list[str]) -> dict[str, list[_Segment]]:
     """Message data and log times per topic through mcap's iter_messages (any MCAP)."""
     raw: dict[str, list[bytes]] = {t: [] for t in topics}
     times: dict[str, list[int]] = {t: [] for t in topics}
@@ -948,10 +986,11 @@ def _read_iter(reader: Any, topics: list[str]) -> tuple[dict, dict]:
     for _, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
         raw[channel.topic].append(message.data)
         times[channel.topic].append(message.log_time)
-    return raw, times
+    return {t: [_segment_of(raw[t], times[t])] for t in topics}
 
 
-def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]) -> tuple[dict, dict] | None:
+def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
+                  ) -> dict[str, list[_Segment]] | None:
     """Message data and log times per topic, cut out of each chunk by its message indexes.
 
     The fast path for slung's own logs (zstd or uncompressed chunks, message indexes present):
@@ -965,8 +1004,7 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]) -> tuple[di
     if not chunks or any(c.compression not in ("zstd", "") or not c.message_index_offsets
                          for c in chunks):
         return None  # e.g. an unchunked file, lz4, or chunks without message indexes
-    raw: dict[str, list[bytes]] = {t: [] for t in topics}
-    times: dict[str, list[int]] = {t: [] for t in topics}
+    segments: dict[str, list[_Segment]] = {t: [] for t in topics}
     for ci in chunks:
         wanted = [(cid, off) for cid, off in ci.message_index_offsets.items() if cid in ids]
         if not wanted:
@@ -1000,12 +1038,10 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]) -> tuple[di
             ends = starts + 9 + length
             if np.any(fields[:, 0] != 0x05) or np.any(channel_ids != cid) or np.any(ends > size):
                 raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
-            topic = ids[cid]
             # A Message record's data starts 31 bytes in (header 9, channel, sequence, 2 times).
-            bounds = zip((starts + 31).tolist(), ends.tolist(), strict=True)
-            raw[topic] += [data[a:b] for a, b in bounds]
-            times[topic] += entries[:, 0].tolist()
-    return raw, times
+            segments[ids[cid]].append(_Segment(data, starts + 31, ends,
+                                               entries[:, 0].astype(np.int64)))
+    return segments
 
 
 def read_run(stream: BinaryIO, topics: Iterable[str] | None = None) -> RunRecord:
@@ -1037,8 +1073,8 @@ def _rebuild(
 
     decode = [t for t in wanted if t in READ_TOPICS]
     with _Wrapped("corrupt MCAP file"):
-        indexed = _read_indexed(stream, summary, decode) if decode else ({}, {})
-        raw, times = indexed if indexed is not None else _read_iter(reader, decode)
+        indexed = _read_indexed(stream, summary, decode) if decode else {}
+        segments = indexed if indexed is not None else _read_iter(reader, decode)
         attachments = {a.name: bytes(a.data).decode() for a in reader.iter_attachments()}
         phase_names = tuple(json.loads(scene.get("phase_names", "[]")))
         path = np.array(json.loads(scene.get("reference_path_m", "[]")), float).reshape(-1, 3)
@@ -1046,15 +1082,15 @@ def _rebuild(
         cable_length_m = float(scene.get("cable_length_m", "1.0"))
     tables: dict[str, _Table] = {}
     events_msgs: list[dict] = []
-    for topic, datas in raw.items():
-        if any(b < a for a, b in itertools.pairwise(times[topic])):
-            order = sorted(range(len(datas)), key=times[topic].__getitem__)
-            datas = [datas[k] for k in order]
+    for topic, segs in segments.items():
+        times = np.concatenate([seg.times for seg in segs]) if segs else np.zeros(0, np.int64)
+        # file order is log-time order in slung's logs; sort (stably) where it is not
+        order = np.argsort(times, kind="stable") if np.any(np.diff(times) < 0) else None
         with _Wrapped(f"{topic}: a message is not valid JSON"):
             if topic == EVENTS_TOPIC:
-                events_msgs = json.loads(b"[" + b",".join(datas) + b"]")
+                events_msgs = json.loads(b"[" + b",".join(_messages(segs, order)) + b"]")
             else:
-                tables[topic] = _table(topic, datas)
+                tables[topic] = _table(topic, segs, order)
 
     sample_topics = [t for t in decode if t != EVENTS_TOPIC]
     counts = {t: tables[t].n for t in sample_topics}
