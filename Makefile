@@ -15,7 +15,8 @@ install: $(STAMP)
 
 demo: install
 	@mkdir -p $(OUT)
-	$(BIN)/slung plan --scenario 3 --plot $(OUT)/scenario3-plan.png
+	$(BIN)/slung sim --scenario 2 -o $(OUT)/scenario2.mcap
+	$(BIN)/slung analyze $(OUT)/scenario2.mcap --plots $(OUT)/scenario2-plots --json $(OUT)/scenario2.json
 
 test: install
 	$(BIN)/python -m pytest -q

@@ -1,7 +1,8 @@
 """The `slung` command: the only module that touches files, the terminal and exit codes.
 
 Exit codes: 0 success, 1 the run or check failed (diverged, unstable, a criterion failed), 2 bad
-input (one line on stderr naming the file and the field, never a traceback).
+input (one line on stderr naming the file and the field, never a traceback), 3 an internal error
+(a bug in slung: one line; SLUNG_DEBUG=1 shows the traceback).
 Heavy modules (numpy, scipy, matplotlib, numba) are imported inside the commands that need them,
 so that `slung --help` stays fast.
 """
@@ -23,7 +24,7 @@ from slungcli import __version__
 if TYPE_CHECKING:
     from slungcli.mission import Mission
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 MAX_SAMPLE_RATE_HZ = 10_000.0
 
 app = typer.Typer(
@@ -58,7 +59,10 @@ def write_atomic(path: Path, data: bytes) -> None:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         fail(f"{path}: folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
+    except OSError as exc:
+        fail(f"{path}: cannot write: {exc.strerror}")
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
@@ -66,6 +70,9 @@ def write_atomic(path: Path, data: bytes) -> None:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a log is an ordinary file
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        fail(f"{path}: cannot write: {exc.strerror}")
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -390,6 +397,8 @@ def _read_log(path: Path):
         fail(f"{path}: no such file")
     if path.is_dir():
         fail(f"{path}: is a folder, not a log")
+    if path.stat().st_size == 0:
+        fail(f"{path}: empty file, not an MCAP file")
     try:
         with path.open("rb") as handle:
             return read_run(handle, topics=ANALYZE_TOPICS)
@@ -620,6 +629,12 @@ def entry() -> None:
     code = 0
     try:
         main()
+    except Exception as exc:  # a bug in slung, not bad input: say so, with its own exit code
+        if os.environ.get("SLUNG_DEBUG") == "1":
+            raise
+        stderr(f"slung: internal error: {type(exc).__name__}: {exc} (please report it; "
+               f"SLUNG_DEBUG=1 shows the traceback)")
+        code = EXIT_INTERNAL
     except SystemExit as exc:
         if isinstance(exc.code, str):
             stderr(exc.code)

@@ -118,7 +118,7 @@ def plan_figure_png(mission: Mission, summary: PlanSummary) -> bytes:
     fig.suptitle(f"{mission.name}: planned load reference ({summary.kind}"
                  + (f", {summary.trajectory.spline.kind}, {summary.trajectory.profile}"
                     if summary.trajectory is not None else "") + ")")
-    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax3 = fig.add_axes((0.0, 0.04, 0.5, 0.86), projection="3d")
     if summary.trajectory is not None:
         ax3.plot(p[:, 0], p[:, 1], p[:, 2], color="C0", label="reference path")
         ends = np.vstack([summary.trajectory.start_m, summary.trajectory.final_m])
@@ -135,7 +135,7 @@ def plan_figure_png(mission: Mission, summary: PlanSummary) -> bytes:
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel("z [m]")
     ax3.legend(loc="upper left", fontsize=8)
-    axes = [fig.add_subplot(3, 2, k) for k in (2, 4, 6)]
+    axes = [fig.add_axes((0.6, 0.66 - 0.29 * k, 0.33, 0.24)) for k in range(3)]
     for i, name in enumerate("xyz"):
         axes[0].plot(t, p[:, i], label=name)
     axes[0].set_ylabel("position [m]")
@@ -153,7 +153,6 @@ def plan_figure_png(mission: Mission, summary: PlanSummary) -> bytes:
     twin.set_ylabel("swing [deg]", color="C3")
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png")
     plt.close(fig)

@@ -1038,9 +1038,12 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
             ends = starts + 9 + length
             if np.any(fields[:, 0] != 0x05) or np.any(channel_ids != cid) or np.any(ends > size):
                 raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
+            # The log time inside each record (covered by the chunk's CRC, unlike the index's
+            # copy): opcode 1, length 8, channel 2, sequence 4, then log_time (u64).
+            log_time = view[starts[:, None] + np.arange(15, 23)].copy().view("<u8")[:, 0]
             # A Message record's data starts 31 bytes in (header 9, channel, sequence, 2 times).
             segments[ids[cid]].append(_Segment(data, starts + 31, ends,
-                                               entries[:, 0].astype(np.int64)))
+                                               log_time.astype(np.int64)))
     return segments
 
 

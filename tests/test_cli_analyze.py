@@ -1,0 +1,801 @@
+"""`slung analyze` through the CLI: exit codes, bad input, each output format, the criteria merge,
+run comparison, the paper's claims on real runs, and the CI swing gate of examples/.
+
+The logs are flown once for the module (`logs`): scenario 1 for 6 s, scenario 3 for 30 s and for
+its full 240 s, a run that diverges (scenario 1 with the paper's alpha = 3, no criteria) and
+scenario 1 with weaker swing damping (k_swing -1.0) for the gate. Most runs call the entry point
+in this process (`call_slung`); a few go through a real process (`run_slung`) for the exit codes
+the shell sees and a JSON document on a pipe.
+
+Expected values come from the logs read back with `runlog.read_run` and recomputed here with
+numpy (angles from r and the quaternion, errors from positions), or from the closed-form swing
+mode of ERRATA's characteristic polynomial; none is copied from the command's own output.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import re
+import struct
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+import slungcli
+from slungcli import cli, runlog
+from slungcli.analysis import metric_names
+from slungcli.mission import scenario_path
+from slungcli.plots import COMPARISON_FIGURES, FIGURES
+from slungcli.record import RunRecord
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+# The names the issue promises in the JSON document, with the unit their suffix implies.
+STABLE_NAMES = {
+    "swing.peak_deg": "deg", "swing.settling_time_s": "s", "swing.damping_ratio": "",
+    "tension.min_n": "N", "tension.slack_time_s": "s", "tracking.rms_m": "m",
+    "tracking.final_m": "m", "thrust.max_n": "N", "attitude.max_tilt_deg": "deg",
+}
+
+WEAK_K_SWING = -1.0  # the gate variant's swing damping gain (shipped: -2.0)
+WEAK_DURATION_S = 12.0  # > 1.5x the swing settling time predicted for it (7.6 s, see the gate)
+
+
+# ---------------------------------------------------------------------------------------------
+# Helpers
+
+
+def _run_in_process(*args: Any) -> int:
+    """`slung ARGS` through cli.main in this process; the exit code."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr("sys.argv", ["slung", *map(str, args)])
+        try:
+            cli.main()
+        except SystemExit as exc:
+            return 0 if exc.code is None else int(exc.code)
+    return 0
+
+
+def _scenario(n: int) -> dict[str, Any]:
+    return yaml.safe_load(scenario_path(n).read_text(encoding="utf-8"))
+
+
+def _write_yaml(path: Path, data: dict[str, Any]) -> Path:
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def read(path: Path) -> RunRecord:
+    with path.open("rb") as handle:
+        return runlog.read_run(handle)
+
+
+def strict_json(text: str) -> Any:
+    """json.loads that refuses NaN and Infinity (as every JavaScript reader does)."""
+
+    def refuse(name: str) -> Any:
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def one_line_error(code: int, out: str, err: str) -> str:
+    """Bad input: exit 2, nothing on stdout, one line `slung: error: ...` on stderr."""
+    assert "Traceback" not in err, err
+    assert code == 2, (code, err)
+    assert out == "", out
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("slung: error: "), err
+    return lines[0]
+
+
+def table_row(text: str, name: str) -> str:
+    """The table row of metric `name` (the line whose first cell is the name)."""
+    rows = [line for line in text.splitlines() if re.search(rf"[│|]\s+{re.escape(name)}\s+[│|]",
+                                                            line)]
+    assert len(rows) == 1, (name, text)
+    return rows[0]
+
+
+def verdict_text(text: str) -> str:
+    """What follows the single-run table: the verdict line (rich may wrap it at 120 columns)."""
+    tail = text[text.rindex("└"):].splitlines()[1:]
+    return " ".join(line.strip() for line in tail if line.strip())
+
+
+def swing_angle_deg(record: RunRecord) -> np.ndarray:
+    """Angle between r and -e3 from the logged cable direction, deg."""
+    return np.degrees(np.arccos(np.clip(-record.cable_direction[:, 2], -1.0, 1.0)))
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == PNG_MAGIC, path
+    assert data[12:16] == b"IHDR", path
+    return struct.unpack(">II", data[16:24])
+
+
+def copy_log(src: Path, dst: Path, drop_topics: frozenset[str] = frozenset()) -> Path:
+    """Rewrite a log with mcap's own Writer, leaving out `drop_topics`: same schemas, channels,
+    messages, metadata and attachments otherwise."""
+    with src.open("rb") as fin, dst.open("wb") as fout:
+        reader = make_reader(fin)
+        header, summary = reader.get_header(), reader.get_summary()
+        writer = Writer(fout)
+        writer.start(header.profile, header.library)
+        schemas = {sid: writer.register_schema(s.name, s.encoding, s.data)
+                   for sid, s in summary.schemas.items()}
+        channels = {cid: writer.register_channel(c.topic, c.message_encoding,
+                                                 schemas[c.schema_id], dict(c.metadata))
+                    for cid, c in summary.channels.items() if c.topic not in drop_topics}
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.id in channels:
+                writer.add_message(channels[channel.id], message.log_time, message.data,
+                                   message.publish_time, message.sequence)
+        for record in reader.iter_metadata():
+            writer.add_metadata(record.name, dict(record.metadata))
+        for attachment in reader.iter_attachments():
+            writer.add_attachment(attachment.create_time, attachment.log_time, attachment.name,
+                                  attachment.media_type, attachment.data)
+        writer.finish()
+    return dst
+
+
+def foreign_log(path: Path) -> Path:
+    """A valid MCAP file that another tool wrote: one random topic, no slung metadata."""
+    with path.open("wb") as handle:
+        writer = Writer(handle)
+        writer.start("", "some-other-tool 1.0")
+        schema = writer.register_schema("acme.Reading", "jsonschema",
+                                        b'{"type":"object","properties":{"v":{"type":"number"}}}')
+        channel = writer.register_channel("/acme/x7f3/reading", "json", schema)
+        for i in range(50):
+            writer.add_message(channel, 1_000_000 * (i + 1), json.dumps({"v": i * 0.5}).encode(),
+                               1_000_000 * (i + 1), i)
+        writer.finish()
+    return path
+
+
+def chunk_indexes(path: Path) -> list[Any]:
+    summary = make_reader(io.BytesIO(path.read_bytes())).get_summary()
+    return sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+
+
+def flipped(src: Path, dst: Path, offset: int, count: int) -> Path:
+    """A copy of src with `count` bytes from `offset` inverted."""
+    data = bytearray(src.read_bytes())
+    for k in range(offset, offset + count):
+        data[k] ^= 0xFF
+    dst.write_bytes(bytes(data))
+    return dst
+
+
+# ---------------------------------------------------------------------------------------------
+# The logs, flown once
+
+
+@dataclass(frozen=True)
+class Logs:
+    folder: Path
+    s1: Path  # scenario 1, 6 s
+    s3: Path  # scenario 3, 30 s (on the path)
+    s3_full: Path  # scenario 3, its full 240.28 s
+    diverged: Path  # scenario 1 with alpha = 3 and no criteria: diverges
+    weak: Path  # scenario 1 with k_swing = WEAK_K_SWING, WEAK_DURATION_S
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory: pytest.TempPathFactory) -> Logs:
+    folder = tmp_path_factory.mktemp("analyze")
+    s1, s3, s3_full = folder / "s1.mcap", folder / "s3.mcap", folder / "s3full.mcap"
+    diverged, weak = folder / "diverged.mcap", folder / "weak.mcap"
+
+    # ERRATA: the paper's alpha = 3 is unstable at hover for every k_Omega; scenario 1 diverges.
+    # Without criteria, so that only the run status can fail it.
+    alpha3 = _scenario(1)
+    alpha3["name"] = "scenario-1-alpha-3"
+    alpha3["controller"]["alpha"] = 3.0
+    del alpha3["controller"]["k_rate"]  # slung's default for alpha = 3 (zeta 0.5)
+    del alpha3["criteria"]
+    weaker = _scenario(1)
+    weaker["controller"]["k_swing"] = WEAK_K_SWING  # everything else as shipped, criteria too
+
+    assert _run_in_process("sim", "--scenario", "1", "--duration", "6", "-q", "-o", s1) == 0
+    assert _run_in_process("sim", "--scenario", "3", "--duration", "30", "-q", "-o", s3) == 0
+    assert _run_in_process("sim", "--scenario", "3", "-q", "-o", s3_full) == 0
+    assert _run_in_process("sim", _write_yaml(folder / "alpha3.yaml", alpha3), "-q",
+                           "-o", diverged) == 1
+    assert _run_in_process("sim", _write_yaml(folder / "weak.yaml", weaker), "-q",
+                           "--duration", WEAK_DURATION_S, "-o", weak) == 0
+    return Logs(folder, s1, s3, s3_full, diverged, weak)
+
+
+def analyze_json(call_slung, *args: Any) -> tuple[int, dict[str, Any], str]:
+    """`slung analyze ARGS --json -`: exit code, the document, stderr (the table)."""
+    code, out, err = call_slung("analyze", *args, "--json", "-")
+    assert "Traceback" not in err, err
+    return code, strict_json(out), err
+
+
+# ---------------------------------------------------------------------------------------------
+# Exit codes and the verdict
+
+
+def test_all_criteria_pass_exit_0(call_slung, logs: Logs) -> None:
+    """Scenario 1 ships swing.settling_time_s <= 4 s; the run meets it."""
+    code, out, err = call_slung("analyze", logs.s1)
+    assert code == 0, err
+    assert err == ""
+    assert "slung analyze: scenario-1" in out
+    assert re.search(r"PASS\s*[│|]", table_row(out, "swing.settling_time_s"))
+    assert "FAIL" not in out
+    assert verdict_text(out).startswith("PASS: ")
+
+
+def test_a_failed_criterion_exits_1_and_the_table_says_which(call_slung, logs: Logs) -> None:
+    code, out, err = call_slung("analyze", logs.s1, "--max", "swing.peak_deg=0.001")
+    assert code == 1, err
+    assert "Traceback" not in err
+    row = table_row(out, "swing.peak_deg")
+    assert "FAIL" in row and "<= 0.001" in row
+    assert "PASS" in table_row(out, "swing.settling_time_s")  # the mission's criterion still met
+    verdict = verdict_text(out)
+    assert verdict.startswith("FAIL: 1 of "), verdict
+    assert "swing.peak_deg" in verdict and "> max 0.001 deg" in verdict
+
+
+def test_diverged_log_fails_without_criteria_and_is_analysed_to_its_end(call_slung,
+                                                                         logs: Logs) -> None:
+    record = read(logs.diverged)
+    assert record.metadata["status"] == "diverged"
+    assert record.time_s[-1] < 5.0  # it stopped long before the mission's 20 s
+
+    code, out, err = call_slung("analyze", logs.diverged)
+    assert code == 1, err
+    assert "Traceback" not in err
+    row = table_row(out, "run.status")
+    assert "diverged" in row and "FAIL" in row
+    assert verdict_text(out).startswith("FAIL: 1 of 1 criteria failed: the run diverged")
+
+    code, doc, _ = analyze_json(call_slung, logs.diverged)
+    assert code == 1
+    assert doc["limits"] == {}  # no criteria at all: the status alone fails it
+    assert doc["verdict"] == "fail" and doc["passed"] is False
+    assert doc["run"]["status"] == "diverged"
+    assert [c["name"] for c in doc["criteria"]] == ["run.status"]
+    # every sample up to the last one counts
+    m = doc["metrics"]
+    t = record.time_s
+    error_end = np.linalg.norm(record.load_position_m[-1] - record.reference_position_m[-1])
+    assert m["tracking.final_m"] == pytest.approx(error_end, abs=1e-8)
+    assert m["thrust.max_n"] == pytest.approx(float(np.max(record.thrust_n)), abs=1e-9)
+    impulse = float(np.sum(0.5 * (record.thrust_n[1:] + record.thrust_n[:-1]) * np.diff(t)))
+    assert m["effort.thrust_impulse_ns"] == pytest.approx(impulse, rel=1e-9)
+    # the residual window (last 5 s) covers the whole short run: residual = peak
+    assert m["swing.residual_deg"] == pytest.approx(m["swing.peak_deg"])
+
+
+# ---------------------------------------------------------------------------------------------
+# Bad input: exit 2, one line naming the file and what is wrong
+
+
+@dataclass(frozen=True)
+class BadFiles:
+    text: Path
+    empty: Path
+    truncated: Path
+    corrupt_payload: Path
+    corrupt_crc: Path
+    foreign: Path
+    no_cable: Path
+    intact_copy: Path
+    folder: Path
+    missing: Path
+
+
+@pytest.fixture(scope="module")
+def bad(logs: Logs, tmp_path_factory: pytest.TempPathFactory) -> BadFiles:
+    folder = tmp_path_factory.mktemp("bad")
+    text = folder / "notes.mcap"
+    text.write_text("t,x\n0,1\n", encoding="utf-8")
+    empty = folder / "empty.mcap"
+    empty.write_bytes(b"")
+    whole = logs.s1.read_bytes()
+    truncated = folder / "truncated.mcap"
+    truncated.write_bytes(whole[: len(whole) // 2])
+    # a chunk record: opcode 1, length 8, start 8, end 8, uncompressed size 8, CRC 4, then the
+    # compression name and the compressed records
+    chunk = chunk_indexes(logs.s1)[1]
+    middle = chunk.chunk_start_offset + chunk.chunk_length // 2
+    corrupt_payload = flipped(logs.s1, folder / "corrupt-payload.mcap", middle, 16)
+    corrupt_crc = flipped(logs.s1, folder / "corrupt-crc.mcap", chunk.chunk_start_offset + 33, 1)
+    dir_ = folder / "a-folder.mcap"
+    dir_.mkdir()
+    return BadFiles(text, empty, truncated, corrupt_payload, corrupt_crc,
+                    foreign_log(folder / "foreign.mcap"),
+                    copy_log(logs.s1, folder / "no-cable.mcap", frozenset({"/cable"})),
+                    copy_log(logs.s1, folder / "intact-copy.mcap"), dir_,
+                    folder / "does-not-exist.mcap")
+
+
+# (file attribute, words the message must hold besides the file name)
+BAD_LOGS = [
+    ("missing", ("no such file",)),
+    ("folder", ("folder",)),
+    ("text", ("not an MCAP file",)),
+    ("empty", ("not an MCAP file",)),
+    ("truncated", ("truncated",)),
+    ("corrupt_payload", ("corrupt",)),
+    ("corrupt_crc", ("corrupt", "CRC")),
+    ("foreign", ("not a slung run log",)),
+    ("no_cable", ("/cable",)),
+]
+
+
+@pytest.mark.parametrize(("which", "words"), BAD_LOGS, ids=[b[0] for b in BAD_LOGS])
+def test_bad_log_exits_2_with_one_line(call_slung, bad: BadFiles, which: str,
+                                       words: tuple[str, ...]) -> None:
+    path = getattr(bad, which)
+    line = one_line_error(*call_slung("analyze", path))
+    assert str(path) in line
+    for word in words:
+        assert word in line, line
+
+
+def test_a_copy_with_every_topic_is_accepted(call_slung, logs: Logs, bad: BadFiles) -> None:
+    """Control for the missing-topic case: the same copy with /cable kept reads and passes, so
+    the error above is the missing topic, not the rewrite."""
+    code, doc, err = analyze_json(call_slung, bad.intact_copy)
+    assert code == 0, err
+    _, base, _ = analyze_json(call_slung, logs.s1)
+    assert doc["metrics"] == base["metrics"]
+
+
+def test_bad_second_log_is_named(call_slung, logs: Logs, bad: BadFiles) -> None:
+    line = one_line_error(*call_slung("analyze", logs.s1, bad.truncated))
+    assert str(bad.truncated) in line and "truncated" in line
+
+
+def test_damaged_message_index_is_refused_or_harmless(call_slung, logs: Logs,
+                                                      tmp_path: Path) -> None:
+    """Move one /cable index entry's log time 3 s later: the chunk data (CRC-checked) are intact,
+    so a reader must either refuse the file or give the intact file's numbers."""
+    summary = make_reader(io.BytesIO(logs.s1.read_bytes())).get_summary()
+    cable = next(cid for cid, ch in summary.channels.items() if ch.topic == "/cable")
+    chunk = chunk_indexes(logs.s1)[0]
+    entry = chunk.message_index_offsets[cable] + 15 + 16 * 10  # header 15, (time, offset) pairs
+    data = bytearray(logs.s1.read_bytes())
+    (log_time,) = struct.unpack_from("<Q", data, entry)
+    struct.pack_into("<Q", data, entry, log_time + 3_000_000_000)
+    damaged = tmp_path / "damaged-index.mcap"
+    damaged.write_bytes(bytes(data))
+    code, out, err = call_slung("analyze", damaged, "--json", "-")
+    assert "Traceback" not in err
+    if code != 2:
+        _, base, _ = analyze_json(call_slung, logs.s1)
+        assert strict_json(out)["metrics"] == base["metrics"]
+
+
+def _criteria_file(folder: Path, name: str, content: str | bytes) -> Path:
+    path = folder / name
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content, encoding="utf-8")
+    return path
+
+
+def test_unknown_metric_in_max_lists_the_valid_names(call_slung, logs: Logs) -> None:
+    line = one_line_error(*call_slung("analyze", logs.s1, "--max", "swing.peek_deg=3"))
+    assert "unknown metric 'swing.peek_deg'" in line
+    assert "did you mean 'swing.peak_deg'" in line
+    listed = line.split("valid names:", 1)[1]
+    for name in metric_names():
+        assert name in listed
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (("--max", "foo"), ("--max 'foo'", "NAME=VALUE")),
+    (("--max", "=3"), ("NAME=VALUE",)),
+    (("--min", "tension.min_n="), ("--min", "NAME=VALUE")),
+    (("--max", "swing.peak_deg=abc"), ("swing.peak_deg", "'abc' is not a number")),
+    (("--max", "swing.peak_deg=nan"), ("finite",)),
+    (("--min", "swing.peak_deg=5", "--max", "swing.peak_deg=1"), ("min 5 is above max 1",)),
+    (("--max", "run.status=0"), ("run.status", "always checked")),
+    (("--tolerance", "0"), ("--tolerance", "positive")),
+], ids=["no-equals", "no-name", "no-value", "not-a-number", "nan", "min-above-max",
+        "status-takes-no-limit", "bad-tolerance"])
+def test_malformed_limit_option(call_slung, logs: Logs, args: tuple[str, ...],
+                                words: tuple[str, ...]) -> None:
+    line = one_line_error(*call_slung("analyze", logs.s1, *args))
+    for word in words:
+        assert word in line, line
+
+
+@pytest.mark.parametrize(("content", "words"), [
+    ("swing.settling_time_s: {max: 4}\nswing.wobble_deg: {max: 1}\n",
+     ("unknown metric 'swing.wobble_deg'", "valid names: swing.peak_deg")),
+    ("tracking.final_m: {max: one centimetre}\n", ("tracking.final_m.max", "must be a number")),
+    ("tracking.final_m: {maximum: 0.01}\n", ("unknown limit key 'maximum'",)),
+    ("tracking.final_m: {max: [0.01\n", ("not valid YAML",)),
+    (b"\xff\xfe\x00tracking", ("not a UTF-8 text file",)),
+], ids=["unknown-name", "non-numeric", "bad-key", "bad-yaml", "not-utf8"])
+def test_bad_criteria_file_is_named(call_slung, logs: Logs, tmp_path: Path,
+                                    content: str | bytes, words: tuple[str, ...]) -> None:
+    path = _criteria_file(tmp_path, "limits.yaml", content)
+    line = one_line_error(*call_slung("analyze", logs.s1, "--criteria", path))
+    assert str(path) in line
+    for word in words:
+        assert word in line, line
+
+
+def test_bad_output_paths(call_slung, logs: Logs, tmp_path: Path) -> None:
+    """Checked before the log is read: nothing is printed or written."""
+    text_file = tmp_path / "notes.txt"
+    text_file.write_text("x", encoding="utf-8")
+    (tmp_path / "folder.xml").mkdir()
+    (tmp_path / "folder.json").mkdir()
+    cases = [
+        (("--junit", tmp_path / "x.txt"), ("x.txt", "--junit must end in .xml")),
+        (("--junit", tmp_path / "folder.xml"), ("folder.xml", "folder")),
+        (("--junit", tmp_path / "nope" / "r.xml"), ("nope", "does not exist")),
+        (("--json", tmp_path / "folder.json"), ("folder.json", "folder")),
+        (("--json", tmp_path / "nope" / "m.json"), ("nope", "does not exist")),
+        (("--plots", text_file), ("notes.txt", "must be a folder")),
+        (("--plots", text_file / "figs"), ("notes.txt", "not a folder")),
+        (("--criteria", tmp_path / "none.yaml"), ("none.yaml", "no such file")),
+    ]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    for args, words in cases:
+        line = one_line_error(*call_slung("analyze", logs.s1, *args))
+        for word in words:
+            assert word in line, (args, line)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+# ---------------------------------------------------------------------------------------------
+# Output formats
+
+
+def test_json_file_has_the_stable_names_verdict_and_run(call_slung, logs: Logs,
+                                                        tmp_path: Path) -> None:
+    out_file = tmp_path / "metrics.json"
+    code, out, err = call_slung("analyze", logs.s1, "--json", out_file)
+    assert code == 0, err
+    assert "swing.peak_deg" in out  # the table still goes to the terminal
+    doc = strict_json(out_file.read_text(encoding="utf-8"))
+    assert doc["verdict"] == "pass" and doc["passed"] is True
+    run = doc["run"]
+    assert run["mission"] == "scenario-1"
+    assert run["slung_version"] == slungcli.__version__
+    assert run["status"] == "ok"
+    m, units = doc["metrics"], doc["units"]
+    for name, unit in STABLE_NAMES.items():
+        assert isinstance(m[name], float), name
+        assert units[name] == unit, name
+    assert doc["limits"]["swing.settling_time_s"]["max"] == 4.0
+    assert {c["name"] for c in doc["criteria"]} == {"run.status", "swing.settling_time_s"}
+
+    # the values are those of this log's signals (recomputed here from the raw fields)
+    record = read(logs.s1)
+    t, angle = record.time_s, swing_angle_deg(record)
+    assert angle.max() - 1e-6 <= m["swing.peak_deg"] <= angle.max() + 0.5
+    last_above = int(np.flatnonzero(angle >= 2.0)[-1])  # default threshold 2 deg
+    assert t[last_above] <= m["swing.settling_time_s"] <= t[last_above + 1]
+    assert 0.0 < m["swing.damping_ratio"] < 1.0
+    assert m["tension.min_n"] == pytest.approx(float(record.tension_n.min()), abs=1e-9)
+    slack = record.tension_n <= 0.0
+    intervals = int(slack[0]) + int(np.count_nonzero(slack[1:] & ~slack[:-1]))
+    dt = float(np.median(np.diff(t)))
+    assert (slack.sum() - intervals) * dt <= m["tension.slack_time_s"] \
+        <= (slack.sum() + intervals) * dt
+    assert m["thrust.max_n"] == pytest.approx(float(record.thrust_n.max()), abs=1e-9)
+    q = record.quad_orientation  # scalar first: R33 = 1 - 2 (q1^2 + q2^2)
+    tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1, 1)))
+    assert m["attitude.max_tilt_deg"] == pytest.approx(float(tilt.max()), abs=1e-3)
+    error = np.linalg.norm(record.load_position_m - record.reference_position_m, axis=1)
+    assert m["tracking.final_m"] == pytest.approx(float(error[-1]), abs=1e-8)
+    rms = math.sqrt(float(np.sum(0.5 * (error[1:] ** 2 + error[:-1] ** 2) * np.diff(t)))
+                    / float(t[-1] - t[0]))
+    assert m["tracking.rms_m"] == pytest.approx(rms, rel=1e-6)
+
+
+def test_json_to_stdout_is_only_json_and_the_table_goes_to_stderr(call_slung,
+                                                                  logs: Logs) -> None:
+    code, out, err = call_slung("analyze", logs.s1, "--json", "-")
+    assert code == 0, err
+    doc = strict_json(out)  # the whole of stdout is one document
+    assert doc["format"] == "slung.analysis"
+    assert "slung analyze: scenario-1" in err and "swing.settling_time_s" in err
+    assert "PASS: " in err
+
+
+def test_json_to_stdout_through_a_pipe(run_slung, logs: Logs) -> None:
+    """The console path flushes and leaves with os._exit: the document must still be whole."""
+    code, out, err = run_slung("analyze", logs.s3_full, "--json", "-")
+    assert code == 0, err
+    doc = strict_json(out)
+    assert doc["run"]["mission"] == "scenario-3"
+    assert set(STABLE_NAMES) <= set(doc["metrics"])
+
+
+def test_junit_has_one_testcase_per_criterion(call_slung, logs: Logs, tmp_path: Path) -> None:
+    report = tmp_path / "report.xml"
+    code, _, err = call_slung("analyze", logs.s1, "--max", "swing.peak_deg=0.001",
+                              "--min", "tension.min_n=-100", "--junit", report)
+    assert code == 1, err
+    root = ET.parse(report).getroot()
+    cases = {case.get("name"): case for case in root.iter("testcase")}
+    # run status, the mission's criterion, and the two options
+    assert set(cases) == {"run.status", "swing.settling_time_s", "swing.peak_deg",
+                          "tension.min_n"}
+    assert len(list(root.iter("testcase"))) == 4
+    failed = {name for name, case in cases.items() if case.find("failure") is not None}
+    assert failed == {"swing.peak_deg"}
+    failure = cases["swing.peak_deg"].find("failure")
+    assert "swing.peak_deg" in failure.get("message") and "0.001" in failure.get("message")
+    assert root.find("testsuite").get("failures") == "1"
+    assert root.find("testsuite").get("tests") == "4"
+
+
+def test_plots_writes_the_figures(call_slung, logs: Logs, tmp_path: Path) -> None:
+    folder = tmp_path / "figs" / "s1"  # created, parents too
+    code, _, err = call_slung("analyze", logs.s1, "--plots", folder)
+    assert code == 0, err
+    assert sorted(p.name for p in folder.iterdir()) == sorted(f"{f}.png" for f in FIGURES)
+    for name in FIGURES:
+        path = folder / f"{name}.png"
+        width, height = png_size(path)
+        assert width >= 600 and height >= 300, (name, width, height)
+        assert path.stat().st_size > 10_000, name  # drawn, not an empty canvas
+    assert f"wrote {len(FIGURES)} figures to {folder}" in err
+
+
+def test_list_metrics(call_slung) -> None:
+    code, out, err = call_slung("analyze", "--list-metrics")  # no log needed
+    assert code == 0, err
+    lines = out.strip().splitlines()
+    assert len(lines) == len(metric_names())
+    by_name = {line.split()[0]: line for line in lines}
+    for name, unit in STABLE_NAMES.items():
+        fields = by_name[name].split()
+        if unit:
+            assert fields[1] == unit, by_name[name]
+        assert len(fields) >= 3, by_name[name]  # a description follows
+    assert "tracking.waypoint_<k>_arrival_s" in by_name
+
+
+def test_no_log_is_bad_input(call_slung) -> None:
+    line = one_line_error(*call_slung("analyze"))
+    assert "--list-metrics" in line
+
+
+# ---------------------------------------------------------------------------------------------
+# Criteria: mission, then --criteria FILE, then --max / --min
+
+
+def test_mission_criteria_are_applied(call_slung, logs: Logs) -> None:
+    """Scenario 3 ships tracking.final_m <= 0.01 m; scenario 1 ships swing.settling_time_s <= 4 s,
+    which the weaker-damping run fails with no option given."""
+    code, doc, err = analyze_json(call_slung, logs.s3)
+    limit = doc["limits"]["tracking.final_m"]
+    assert limit["max"] == 0.01 and limit["min"] is None
+    assert "mission criteria" in limit["max_source"]
+    value = doc["metrics"]["tracking.final_m"]
+    assert code == (0 if value <= 0.01 else 1)
+    assert "<= 0.01" in table_row(err, "tracking.final_m")
+
+    code, doc, err = analyze_json(call_slung, logs.weak)
+    assert code == 1
+    [failure] = [c for c in doc["criteria"] if not c["passed"]]
+    assert failure["name"] == "swing.settling_time_s" and failure["max"] == 4.0
+    assert "mission criteria" in failure["source"]
+
+
+def test_file_overrides_mission_and_options_override_file(call_slung, logs: Logs,
+                                                          tmp_path: Path) -> None:
+    _, doc, _ = analyze_json(call_slung, logs.s3)
+    value = doc["metrics"]["tracking.final_m"]
+    assert value > 0.0  # on the path at 30 s: a small, non-zero error
+    strict, loose = value / 2.0, value * 2.0
+
+    tight = _criteria_file(tmp_path, "tight.yaml", f"tracking.final_m: {{max: {strict!r}}}\n")
+    code, doc, _ = analyze_json(call_slung, logs.s3, "--criteria", tight)
+    assert code == 1  # the file's max replaced the mission's 0.01
+    assert doc["limits"]["tracking.final_m"]["max"] == strict
+    assert doc["limits"]["tracking.final_m"]["max_source"] == str(tight)
+
+    code, doc, _ = analyze_json(call_slung, logs.s3, "--criteria", tight,
+                                "--max", f"tracking.final_m={loose!r}")
+    assert code == 0  # the option's max replaced the file's
+    assert doc["limits"]["tracking.final_m"]["max"] == loose
+    assert doc["limits"]["tracking.final_m"]["max_source"] == "command line"
+
+    # bound by bound, and a file may hold a mission's section as is (under `criteria:`)
+    floor = _criteria_file(tmp_path, "floor.yaml",
+                           "criteria:\n  tracking.final_m: {min: 0.0}\n"
+                           "  tension.min_n: {min: 0.0}\n")
+    code, doc, _ = analyze_json(call_slung, logs.s3, "--criteria", floor,
+                                "--max", "swing.peak_deg=90")
+    limit = doc["limits"]["tracking.final_m"]
+    assert limit["min"] == 0.0 and limit["min_source"] == str(floor)
+    assert limit["max"] == 0.01 and "mission criteria" in limit["max_source"]
+    assert set(doc["limits"]) == {"tracking.final_m", "tension.min_n", "swing.peak_deg"}
+    assert code == 0
+
+
+# ---------------------------------------------------------------------------------------------
+# Comparison
+
+
+def test_compare_two_runs(call_slung, logs: Logs, tmp_path: Path) -> None:
+    doc_file, figs, junit = tmp_path / "compare.json", tmp_path / "compare", tmp_path / "c.xml"
+    code, out, err = call_slung("analyze", logs.s1, logs.weak, "--json", doc_file,
+                                "--plots", figs, "--junit", junit)
+    assert code == 1, err  # the weak run fails scenario 1's settling criterion
+    assert "Traceback" not in err
+    doc = strict_json(doc_file.read_text(encoding="utf-8"))
+    assert doc["format"] == "slung.analysis.comparison"
+    assert doc["labels"] == ["s1", "weak"]
+    a, b = (run["metrics"] for run in doc["runs"])
+    assert [run["verdict"] for run in doc["runs"]] == ["pass", "fail"]
+    assert [run["run"]["mission"] for run in doc["runs"]] == ["scenario-1", "scenario-1"]
+    diff = doc["differences"]["weak - s1"]
+    for name in ("swing.settling_time_s", "swing.damping_ratio", "tracking.rms_m"):
+        assert diff[name] == pytest.approx(b[name] - a[name], rel=1e-12, abs=1e-15)
+    assert b["swing.settling_time_s"] > a["swing.settling_time_s"]
+    assert b["swing.damping_ratio"] < a["swing.damping_ratio"]
+    changed = {d["key"]: d["values"] for d in doc["mission_differences"]}
+    assert changed == {"controller.k_swing": [-2.0, WEAK_K_SWING],
+                       "sim.duration_s": [6.0, WEAK_DURATION_S]}
+
+    # one table: a column per run and the difference
+    header = next(line for line in out.splitlines() if "Metric" in line)
+    assert re.search(r"[┃|]\s+s1\s+[┃|]\s+weak\s+[┃|]\s+weak - s1\s+[┃|]", header), header
+    row = table_row(out, "swing.settling_time_s")
+    cells = [c.strip() for c in re.split(r"[│|]", row)[1:-1]]
+    assert cells[0] == "swing.settling_time_s" and cells[1] == "s"
+    assert float(cells[2]) == pytest.approx(a["swing.settling_time_s"], rel=1e-3)
+    assert float(cells[3]) == pytest.approx(b["swing.settling_time_s"], rel=1e-3)
+    assert cells[4].startswith("+")
+    assert float(cells[4]) == pytest.approx(diff["swing.settling_time_s"], rel=1e-3)
+    # the mission parameters that differ, and only those
+    k_row = table_row(out, "controller.k_swing")
+    assert "-2.0" in k_row and str(WEAK_K_SWING) in k_row
+    assert "controller.alpha" not in out and "controller.kp" not in out
+    assert re.search(r"^s1: PASS", out, re.M) and re.search(r"^weak: FAIL", out, re.M)
+
+    # JUnit: a suite per run, named by its label (both runs fly "scenario-1")
+    suites = {suite.get("name"): suite for suite in ET.parse(junit).getroot().iter("testsuite")}
+    assert set(suites) == {"slung analyze s1", "slung analyze weak"}
+    assert suites["slung analyze s1"].get("failures") == "0"
+    [failed] = [case for case in suites["slung analyze weak"].iter("testcase")
+                if case.find("failure") is not None]
+    assert failed.get("name") == "swing.settling_time_s"
+
+    assert sorted(p.name for p in figs.iterdir()) == sorted(f"{f}.png"
+                                                            for f in COMPARISON_FIGURES)
+    for name in COMPARISON_FIGURES:
+        width, height = png_size(figs / f"{name}.png")
+        assert width >= 600 and height >= 300
+        assert (figs / f"{name}.png").stat().st_size > 10_000
+
+
+def test_compare_json_to_stdout(call_slung, logs: Logs) -> None:
+    code, out, err = call_slung("analyze", logs.s3, logs.s3_full, "--json", "-")
+    assert code == 0, err
+    doc = strict_json(out)
+    assert doc["labels"] == ["s3", "s3full"]
+    assert [d["key"] for d in doc["mission_differences"]] == ["sim.duration_s"]
+    assert "slung analyze: comparison" in err
+
+
+# ---------------------------------------------------------------------------------------------
+# The paper's claims, on real runs
+
+
+def test_scenario1_swing_below_005_within_4s(call_slung, logs: Logs) -> None:
+    """Paper Sec. V-A: |r1|, |r2| below 0.05 within 4 s (and they stay there)."""
+    record = read(logs.s1)
+    t, r = record.time_s, record.cable_direction
+    planar = np.maximum(np.abs(r[:, 0]), np.abs(r[:, 1]))
+    assert planar[0] > 0.5  # it does start from a large swing
+    last_above = int(np.flatnonzero(planar >= 0.05)[-1])
+    assert t[last_above] < 4.0
+    assert t[-1] >= 6.0 - 1e-9  # and they stay below up to the end of the 6 s run
+
+    # Through the CLI: sin(swing angle) = |(r1, r2)|, so an angle below asin(0.05) puts both
+    # components below 0.05.
+    threshold_deg = math.degrees(math.asin(0.05))
+    code, doc, err = analyze_json(call_slung, logs.s1, "--swing-threshold",
+                                  f"{threshold_deg:.6f}", "--max", "swing.settling_time_s=4")
+    assert code == 0, err
+    assert doc["metrics"]["swing.settling_time_s"] < 4.0
+    assert doc["parameters"]["swing_threshold_deg"] == pytest.approx(threshold_deg, abs=1e-6)
+
+
+def test_scenario3_final_error_below_1cm(call_slung, logs: Logs) -> None:
+    """Paper Sec. V-C: the load ends within 1 cm of X_f (the mission's own criterion)."""
+    record = read(logs.s3_full)
+    mission = _scenario(3)
+    path_s = math.dist((0.0, 0.0), (15.0, -10.0)) / 0.1  # horizontal distance / k
+    assert record.time_s[-1] == pytest.approx(path_s + 60.0, abs=0.01)  # the full run
+    final = np.array(mission["reference"]["final_m"])
+    assert np.linalg.norm(record.load_position_m[-1] - final) < 0.01
+
+    code, doc, err = analyze_json(call_slung, logs.s3_full)
+    assert code == 0, err
+    assert doc["metrics"]["tracking.final_m"] < 0.01
+    assert doc["limits"]["tracking.final_m"]["max"] == 0.01
+
+
+# ---------------------------------------------------------------------------------------------
+# The CI gate of examples/ci-swing-gate.yml
+
+
+def swing_mode_decay_rate_1ps(mission: dict[str, Any]) -> float:
+    """-Re of the swing pole pair of ERRATA's x-plane polynomial with perfect attitude:
+    l m_q s^4 - k_w m s^3 + 2 g m s^2 - g k_d m s - g k_p m (the swing pair is the faster one,
+    near the pendulum frequency; the slower pair is the position loop)."""
+    v, c = mission["vehicle"], mission["controller"]
+    mq, ml, g, length = (v["quad_mass_kg"], v["load_mass_kg"], v["gravity_mps2"],
+                         v["cable_length_m"])
+    m = mq + ml
+    roots = np.roots([length * mq, -c["k_swing"] * m, 2 * g * m, -g * c["kd"][0] * m,
+                      -g * c["kp"][0] * m])
+    swing = roots[np.argmax(np.abs(roots.imag))]
+    return float(-swing.real)
+
+
+def test_ci_gate_fails_when_a_gain_change_makes_the_swing_settle_slower(run_slung,
+                                                                        logs: Logs) -> None:
+    """Choose the limit X from physics, then gate both runs with it as the CI job does.
+
+    Scenario 1's attitude loop (alpha 1000, ~150 rad/s) is far faster than the swing (~5.5 rad/s),
+    so the perfect-attitude polynomial gives the swing's decay rate sigma. An envelope decaying
+    as theta0 e^(-sigma t) from the initial swing theta0 falls below the 2 deg threshold at
+    t = ln(theta0 / 2 deg) / sigma: ~2.7 s with k_swing -2 (sigma 1.40 1/s) and ~7.6 s with
+    k_swing -1 (sigma 0.50 1/s). X is their geometric mean (~4.5 s), which leaves a factor ~1.7
+    of model error (the first swing is large and nonlinear) on either side.
+    """
+    shipped, weaker = _scenario(1), _scenario(1)
+    weaker["controller"]["k_swing"] = WEAK_K_SWING
+    r3 = shipped["initial_state"]["cable_direction"][2]
+    theta0_deg = math.degrees(math.acos(-r3))
+    sigma_shipped, sigma_weak = (swing_mode_decay_rate_1ps(m) for m in (shipped, weaker))
+    assert sigma_shipped > 2.0 * sigma_weak > 0.0  # a real difference, both stable
+    t_shipped, t_weak = (math.log(theta0_deg / 2.0) / s for s in (sigma_shipped, sigma_weak))
+    limit = round(math.sqrt(t_shipped * t_weak), 2)
+    assert t_weak < WEAK_DURATION_S / 1.5  # the weak run is long enough to settle
+    gate = ("--max", f"swing.settling_time_s={limit}")
+
+    code, out, err = run_slung("analyze", logs.s1, *gate)
+    assert code == 0, out + err
+    assert "FAIL" not in out
+
+    code, out, err = run_slung("analyze", logs.weak, *gate)
+    assert code == 1, out + err
+    assert "Traceback" not in err
+    row = table_row(out, "swing.settling_time_s")
+    assert "FAIL" in row and f"<= {limit:g}" in row
+    assert "swing.settling_time_s" in verdict_text(out)
+
+
+def test_exit_codes_seen_by_the_shell(run_slung, logs: Logs, bad: BadFiles) -> None:
+    code, _, err = run_slung("analyze", logs.s1)
+    assert code == 0, err
+    code, _, err = run_slung("analyze", logs.diverged)
+    assert code == 1, err
+    code, out, err = run_slung("analyze", bad.corrupt_payload)
+    line = one_line_error(code, out, err)
+    assert str(bad.corrupt_payload) in line
