@@ -946,14 +946,16 @@ def _table(topic: str, segments: list[_Segment], order: np.ndarray | None) -> _T
         paths = _numeric_paths(first)
         if paths:
             matrix = np.empty((n, len(paths)))
-            row = 0
-            for seg in segments:
-                m = seg.starts.size
-                if kernel.scan_messages(seg.data, seg.starts, seg.ends, len(paths),
-                                        matrix[row:row + m]) >= 0:
-                    break  # a message with another layout: decode them all as JSON
-                row += m
-            else:
+            rows = np.concatenate([[0], np.cumsum([seg.starts.size for seg in segments])])
+
+            def scan(k: int) -> bool:
+                seg = segments[k]
+                return kernel.scan_messages(seg.data, seg.starts, seg.ends, len(paths),
+                                            matrix[rows[k]:rows[k + 1]]) < 0
+
+            with ThreadPoolExecutor(max_workers=2) as pool:  # the scanner releases the GIL
+                same_layout = all(pool.map(scan, range(len(segments))))
+            if same_layout:  # else a message has another layout: decode them all as JSON
                 if order is not None:
                     matrix = matrix[order]
                 return _ScannedTable(topic, segments, order, first, matrix)
@@ -1004,13 +1006,19 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
     if not chunks or any(c.compression not in ("zstd", "") or not c.message_index_offsets
                          for c in chunks):
         return None  # e.g. an unchunked file, lz4, or chunks without message indexes
-    segments: dict[str, list[_Segment]] = {t: [] for t in topics}
+    # Read the chunk records in file order, then decompress, check and cut them on two threads
+    # (zstandard, zlib and numpy release the GIL): a 240 s log has ~150 chunks.
+    records = {}
     for ci in chunks:
+        stream.seek(ci.chunk_start_offset)
+        records[ci.chunk_start_offset] = stream.read(ci.chunk_length + ci.message_index_length)
+
+    def cut(ci: Any) -> list[tuple[str, _Segment]]:
+        out: list[tuple[str, _Segment]] = []
         wanted = [(cid, off) for cid, off in ci.message_index_offsets.items() if cid in ids]
         if not wanted:
-            continue
-        stream.seek(ci.chunk_start_offset)
-        record = stream.read(ci.chunk_length + ci.message_index_length)
+            return []
+        record = records[ci.chunk_start_offset]
         opcode, _, _, _, size, crc, clen = struct.unpack_from("<BQQQQII", record)
         head = 9 + 8 + 8 + 8 + 4 + 4 + clen
         (packed_len,) = struct.unpack_from("<Q", record, head)
@@ -1042,8 +1050,15 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
             # copy): opcode 1, length 8, channel 2, sequence 4, then log_time (u64).
             log_time = view[starts[:, None] + np.arange(15, 23)].copy().view("<u8")[:, 0]
             # A Message record's data starts 31 bytes in (header 9, channel, sequence, 2 times).
-            segments[ids[cid]].append(_Segment(data, starts + 31, ends,
-                                               log_time.astype(np.int64)))
+            out.append((ids[cid], _Segment(data, starts + 31, ends, log_time.astype(np.int64))))
+
+        return out
+
+    segments: dict[str, list[_Segment]] = {t: [] for t in topics}
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        for pieces in pool.map(cut, chunks):
+            for topic, segment in pieces:
+                segments[topic].append(segment)
     return segments
 
 
