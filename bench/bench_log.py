@@ -3,7 +3,7 @@
 Prints the encode time (best of 3 after a warm-up), the file size, the time of the obvious
 implementation (the same messages through `mcap.writer.Writer` and `json.dumps`) measured in
 the same run and the ratio, then the read_run time; with --compile also the time of a first
-encode_run in a fresh process with an empty numba cache (what a fresh install pays once).
+encode_run in a fresh process (nothing is compiled at run time: the renderer is C, built by pip).
 Run from the repository root:
 
     python bench/bench_log.py [--samples N] [--no-baseline] [--compile]
@@ -166,7 +166,7 @@ def baseline_encode(record: RunRecord) -> bytes:
 
 
 def best_of(fn, repeats: int = 3) -> tuple[float, object]:
-    fn()  # warm-up (numba compilation or cache load, page faults)
+    fn()  # warm-up (page faults, allocations)
     best, result = float("inf"), None
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -188,10 +188,10 @@ print(time.perf_counter() - t0)
 
 
 def first_encode_s(cache_dir: str) -> float:
-    """Seconds of the first encode_run in a new process whose numba cache is `cache_dir`."""
+    """Seconds of the first encode_run in a new process with no bytecode cache (`cache_dir`)."""
     here = Path(__file__).resolve().parent
     code = COMPILE_PROBE.format(root=str(here.parent), bench=str(here))
-    env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
+    env = {**os.environ, "PYTHONPYCACHEPREFIX": cache_dir}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True)
     return float(out.stdout.strip().splitlines()[-1])
@@ -201,21 +201,22 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=24_029)
     parser.add_argument("--no-baseline", action="store_true")
-    parser.add_argument("--compile", action="store_true", help="time numba's first compile")
+    parser.add_argument("--compile", action="store_true",
+                        help="time a first encode_run in a new process")
     args = parser.parse_args()
 
     if args.compile:
         with tempfile.TemporaryDirectory() as cache:
             cold, warm = first_encode_s(cache), first_encode_s(cache)
-        print(f"first encode_run in a new process: {cold:.2f} s with an empty numba cache "
-              f"(compile), {warm:.2f} s with the cache filled")
+        print(f"first encode_run in a new process: {cold:.2f} s with no bytecode cache, "
+              f"{warm:.2f} s with it")
 
     t0 = time.perf_counter()
     record = synthetic_record(args.samples)
     print(f"synthetic record: {record.n_samples} samples ({time.perf_counter() - t0:.2f} s)")
     t0 = time.perf_counter()
     runlog.encode_run(record)
-    print(f"first encode_run (includes numba compile or cache load): "
+    print(f"first encode_run (page faults, allocations): "
           f"{time.perf_counter() - t0:.2f} s")
 
     encode_s, data = best_of(lambda: runlog.encode_run(record))

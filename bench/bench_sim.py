@@ -2,8 +2,9 @@
 
 Figures (each best of N, N printed):
 - the whole `slung sim --scenario 3 -o FILE --quiet` process, start to written file, warm caches
-  and on a fresh install (an empty numba cache, NUMBA_CACHE_DIR pointing to a new folder: with
-  it set numba reads and writes only there, never the package's __pycache__);
+  and as on a fresh install: nothing is compiled at run time (the C kernel is built by pip), so
+  the cold case is a run with no bytecode cache at all (PYTHONPYCACHEPREFIX pointing to a new,
+  empty folder: every module of slung and its dependencies is compiled from source);
 - a 180 s flight (`--duration 180`), next to the baselines the issue cites;
 - the integration loop alone: slung's kernel (the function `simulate` calls) over all 240,277
   steps, against `bench/rk4_loop.c`, the same loop in C compiled here with `cc -O2`, in the same
@@ -153,17 +154,16 @@ def process_figures(repeats: int, fresh_repeats: int) -> list[Figure]:
     fresh = []
     CPU_S.clear()
     for _ in range(fresh_repeats):
-        cache = Path(tempfile.mkdtemp(prefix="numba-cache-", dir=BUILD))
+        cache = Path(tempfile.mkdtemp(prefix="pycache-", dir=BUILD))
         try:
-            fresh.append(time_process({**env, "NUMBA_CACHE_DIR": str(cache)}, out))
-            n_index = len(list(cache.rglob("*.nbi")))
+            cold = {k: v for k, v in env.items() if k != "PYTHONDONTWRITEBYTECODE"}
+            fresh.append(time_process({**cold, "PYTHONPYCACHEPREFIX": str(cache)}, out))
         finally:
             shutil.rmtree(cache, ignore_errors=True)
-    print(f"  fresh install (empty NUMBA_CACHE_DIR; the in-tree __pycache__ cache is not read "
-          f"then), best of {fresh_repeats}: {min(fresh):.3f} s "
-          f"(all: {', '.join(f'{t:.2f}' for t in fresh)}; least CPU time {min(CPU_S):.3f} s; "
-          f"{n_index} numba index files written there)")
-    figures.append(Figure(f"sim --scenario 3, whole process, fresh cache (best of "
+    print(f"  as on a fresh install (no bytecode cache: everything compiled from source), best of "
+          f"{fresh_repeats}: {min(fresh):.3f} s (all: {', '.join(f'{t:.2f}' for t in fresh)}; "
+          f"least CPU time {min(CPU_S):.3f} s)")
+    figures.append(Figure(f"sim --scenario 3, whole process, no bytecode cache (best of "
                           f"{fresh_repeats})", min(fresh), 3.0,
                           note=f"CPU time {min(CPU_S):.2f} s"))
 
@@ -239,12 +239,8 @@ def loop_arrays(s: LoopSetup, n_steps: int) -> LoopArrays:
 
 def slung_kernel() -> tuple[Callable, str]:
     """The RK4 loop `simulate` runs, and what it is."""
-    try:
-        from slungcli import kernel
-    except ImportError:  # the numba design: simulate.rk4_run is the compiled kernel
-        from slungcli import simulate
+    from slungcli import kernel
 
-        return simulate.rk4_run, "numba (simulate.rk4_run)"
     what = "C extension via ctypes (kernel.rk4_run)" if kernel.COMPILED else "pure Python"
     return kernel.rk4_run, what
 

@@ -38,12 +38,6 @@ def main(out: str) -> None:
     import numpy  # noqa: F401
 
     mark("import numpy")
-    try:
-        import numba  # noqa: F401
-
-        mark("import numba (with scipy's top level)")
-    except ImportError:
-        pass
     from slungcli import mission  # noqa: F401
 
     mark("import slungcli.mission (yaml)")
@@ -109,7 +103,7 @@ def main(out: str) -> None:
             ("typer: option parsing before the command body", typer_s),
             (load, t[load]), (check, t[check]), (ref, t[ref]), (kern, t[kern]),
             ("record building (derived arrays, events, metadata)", t[total] - t[ref] - t[kern]),
-            ("encode_run: start-up (first call - warm call: numba, its cache)",
+            ("encode_run: start-up (first call - warm call)",
              t[enc] - warm_encode),
             ("encode_run: the encoding itself (a warm call)", warm_encode),
             (write, t[write])]

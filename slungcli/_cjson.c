@@ -1,8 +1,9 @@
 /*
- * The log's number formatter and message renderer, and the reader's number scanner: a port of
- * slungcli/_jsonfmt.py (`put_*`, `render`, `scan_numbers`), which stays as the reference and the
- * fallback. Integer arithmetic, IEEE multiply / divide and the caller's table of correctly
- * rounded powers of ten only, so both give the same bytes. Part of the _ckernel extension.
+ * The log's number formatter and message renderer: a port of slungcli/_jsonfmt.py (`put_*`,
+ * `render`), which stays as the reference and the fallback. Integer arithmetic, IEEE multiply /
+ * divide and the caller's table of correctly rounded powers of ten only, so both give the same
+ * bytes. Then the reader's number scanner (its fallback is json.loads). Part of the _ckernel
+ * extension.
  */
 #include <stdint.h>
 #include <stdlib.h>
@@ -219,7 +220,3 @@ int64_t slung_find_strings(const char *buf, const int64_t *starts, const int64_t
     return -1;
 }
 
-/* Every number of a JSON text in order (strings skipped); returns the count. */
-int64_t slung_scan_numbers(const char *text, int64_t length, double *out, int64_t max_out) {
-    return scan_span(text, 0, length, out, max_out);
-}

@@ -3,7 +3,7 @@
 Exit codes: 0 success, 1 the run or check failed (diverged, unstable, a criterion failed), 2 bad
 input (one line on stderr naming the file and the field, never a traceback), 3 an internal error
 (a bug in slung: one line; SLUNG_DEBUG=1 shows the traceback).
-Heavy modules (numpy, scipy, matplotlib, numba) are imported inside the commands that need them,
+Heavy modules (numpy, scipy, matplotlib, mcap) are imported inside the commands that need them,
 so that `slung --help` stays fast.
 """
 

@@ -36,8 +36,6 @@ def _load() -> ctypes.CDLL | None:
     lib.slung_control.argtypes = [_double_p, _double_p, _double_p, _double_p]
     lib.slung_plant_derivative.restype = None
     lib.slung_plant_derivative.argtypes = [_double_p, dbl, dbl, dbl, dbl, _double_p, _double_p]
-    lib.slung_scan_numbers.restype = i64
-    lib.slung_scan_numbers.argtypes = [ctypes.c_char_p, i64, _double_p, i64]
     lib.slung_scan_messages.restype = i64
     lib.slung_scan_messages.argtypes = [ctypes.c_char_p, _int64_p, _int64_p, i64, i64,
                                         _double_p]
@@ -70,15 +68,6 @@ def _i(a: np.ndarray):
 def _u8(a: np.ndarray):
     assert a.dtype == np.uint8 and a.flags.c_contiguous
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_uint8))
-
-
-def scan_numbers(text: bytes, expected: int) -> np.ndarray | None:
-    """Every number in the JSON text, in order (strings skipped); None without the C library."""
-    if _LIB is None:
-        return None
-    out = np.empty(expected, dtype=np.float64)
-    n = _LIB.slung_scan_numbers(text, len(text), _d(out), expected)
-    return out if n == expected else np.empty(n)
 
 
 def scan_messages(data: bytes, starts: np.ndarray, ends: np.ndarray, per_message: int,

@@ -626,10 +626,3 @@ def scenario_path(number: int) -> Path:
 def mission_from_dict(data: dict[str, Any], source: str = "<mission>") -> Mission:
     """Validate already-parsed mission data (e.g. the resolved mission stored in a log)."""
     return _Validator(source).mission(data)
-
-
-def replace(mission: Mission, **sim_changes: Any) -> Mission:
-    """The same mission with some sim settings changed (for --duration, --dt)."""
-    changes = {k: v for k, v in sim_changes.items() if v is not None}
-    return dataclasses.replace(mission, sim=dataclasses.replace(mission.sim, **changes))
-

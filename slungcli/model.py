@@ -160,18 +160,6 @@ def tilt_deg(q: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(1.0 - 2.0 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0)))
 
 
-def tension_from_state(x: np.ndarray, thrust_n: np.ndarray, vehicle: Vehicle) -> np.ndarray:
-    """Cable tension (N) for states (n, 19) under thrusts (n,), as `cable_tension_n`."""
-    m_q, m_l, l = vehicle.quad_mass_kg, vehicle.load_mass_kg, vehicle.cable_length_m
-    q = x[:, 12:16]
-    b3 = np.column_stack([2 * (q[:, 1] * q[:, 3] + q[:, 0] * q[:, 2]),
-                          2 * (q[:, 2] * q[:, 3] - q[:, 0] * q[:, 1]),
-                          1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2)])
-    rdot = np.cross(x[:, 9:12], x[:, 6:9])
-    r_dot_F = thrust_n * np.einsum("ij,ij->i", x[:, 6:9], b3)
-    return m_l / (m_q + m_l) * (m_q * l * np.einsum("ij,ij->i", rdot, rdot) - r_dot_F)
-
-
 def initial_state_vector(load_position_m, load_velocity_mps, cable_direction,
                          cable_angular_velocity_radps, attitude, body_rate_radps
                          ) -> tuple[np.ndarray, float]:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,7 +36,6 @@ from slungcli.model import (
     quad_position,
     quad_velocity,
     swing_angle_deg,
-    tension_from_state,
     tilt_deg,
 )
 from slungcli.record import Event, RunRecord
@@ -195,7 +194,6 @@ class SimResult:
     divergence: str = ""
     simulated_s: float = 0.0
     waypoint_arrivals_s: tuple[float, ...] = ()
-    extra: dict = field(default_factory=dict)
 
 
 def log_stride(mission: Mission) -> int:
@@ -520,11 +518,3 @@ class _DivergedError(Exception):
         super().__init__(time_s, status)
         self.time_s = time_s
         self.status = status
-
-
-def hover_tension_n(mission: Mission) -> float:
-    """m_l g: the tension of a load hanging at rest."""
-    return mission.vehicle.load_mass_kg * mission.vehicle.gravity_mps2
-
-
-__all__ = ["SimResult", "hover_tension_n", "log_stride", "simulate", "tension_from_state"]

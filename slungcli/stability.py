@@ -21,8 +21,6 @@ from slungcli.mission import Mission, first_reference_point
 from slungcli.model import N_STATE, parameters
 
 N_REDUCED = 15
-LABELS = ("x", "y", "z", "vx", "vy", "vz", "r1", "r2", "wx", "wy", "roll", "pitch", "Ox", "Oy",
-          "Oz")
 SWING_COORDS = (6, 7, 8, 9)
 STABLE_MARGIN = 1e-7  # eigenvalues with real part above -margin count as not stable
 
