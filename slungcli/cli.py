@@ -372,6 +372,8 @@ def check(
             style = "red" if lam.real >= -stability.STABLE_MARGIN else None
             table.add_row(text, f"{mode.frequency_radps:.4f}", f"{mode.damping_ratio:.3f}",
                           f"{mode.swing_share:.2f}", style=style)
+        table.caption = ("x and y are symmetric at hover, so most modes appear twice; "
+                         "the yaw angle and the constraint directions are left out")
         out = console()
         out.print(table)
         out.print(f"swing mode: {swing.frequency_radps:.3f} rad/s, damping ratio "

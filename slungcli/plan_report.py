@@ -50,7 +50,9 @@ def plan_table(mission: Mission, summary: PlanSummary) -> Table:
             table.add_row("reference", "step to each waypoint; moves on when the load is within "
                           f"{mission.reference.arrival_tolerance_m:g} m and slower than "
                           f"{mission.reference.speed_tolerance_mps:g} m/s")
-    table.add_row("path length", _num(summary.length_m, ".3f", "m"))
+    table.add_row("path length" if traj is not None else "distance from the initial load "
+                  "position" if summary.kind == "hover" else "length of the legs",
+                  _num(summary.length_m, ".3f", "m"))
     table.add_row("duration", _num(summary.duration_s, ".2f", "s") if summary.duration_s
                   is not None else "set by arrival at each waypoint")
     table.add_row("peak altitude", _num(summary.peak_altitude_m, ".3f", "m"))
