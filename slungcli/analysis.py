@@ -186,18 +186,24 @@ def _number(value: Any) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
+def mission_data(mission_json: str | Mapping[str, Any]) -> Mapping[str, Any]:
+    """The resolved mission stored in a log, as data; {} when it is empty or not valid JSON
+    (the metrics that need it are then None, and a comparison lists no differences)."""
+    if not isinstance(mission_json, str):
+        return mission_json
+    try:
+        data = json.loads(mission_json) if mission_json.strip() else {}
+    except ValueError:
+        return {}
+    return data if isinstance(data, Mapping) else {}
+
+
 def params_from_mission(mission_json: str | Mapping[str, Any], **overrides: Any) -> AnalysisParams:
     """Parameters from the resolved mission (JSON text or dict): vehicle.load_mass_kg,
     vehicle.quad_mass_kg, vehicle.gravity_mps2, reference.arrival_tolerance_m and
     reference.speed_tolerance_mps; missing or malformed keys keep the defaults. `overrides` are
     AnalysisParams fields (e.g. swing_threshold_deg from the command line) and win."""
-    if isinstance(mission_json, str):
-        try:
-            data = json.loads(mission_json) if mission_json.strip() else {}
-        except ValueError:
-            data = {}
-    else:
-        data = mission_json
+    data = mission_data(mission_json)
     values: dict[str, Any] = {}
     for name, path in (("load_mass_kg", "vehicle.load_mass_kg"),
                        ("quad_mass_kg", "vehicle.quad_mass_kg"),

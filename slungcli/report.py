@@ -34,7 +34,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-from .analysis import HEADINGS, METRICS, metric_info, metric_names
+from .analysis import HEADINGS, METRICS, metric_info, metric_names, mission_data
 
 MetricValue = float | int | None
 STATUS_CRITERION = "run.status"
@@ -331,6 +331,12 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
+def _by_heading(names: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """The metric names grouped under their table headings, in table order; empty groups out."""
+    groups = [(h, [n for n in names if _heading_of(n) == h]) for h in (*HEADINGS, "Other")]
+    return [(h, rows) for h, rows in groups if rows]
+
+
 def _heading_of(name: str) -> str:
     info = metric_info(name)
     return info.heading if info else "Other"
@@ -362,10 +368,7 @@ def metrics_table(metrics: Mapping[str, MetricValue], verdict: Verdict | None = 
         table.add_row(f"  {STATUS_CRITERION}", str(status.value), "", "not diverged",
                       result_cell(STATUS_CRITERION))
     names = list(metrics) + [n for n in results if n not in metrics and n != STATUS_CRITERION]
-    for heading in (*HEADINGS, "Other"):
-        rows = [n for n in names if _heading_of(n) == heading]
-        if not rows:
-            continue
+    for heading, rows in _by_heading(names):
         if table.row_count:
             table.add_section()
         table.add_row(f"[bold]{heading}[/]", "", "", "", "")
@@ -489,16 +492,7 @@ def mission_differences(missions: Sequence[str | Mapping[str, Any]]
                         ) -> list[tuple[str, list[Any]]]:
     """Keys of the flattened resolved missions (dotted paths; lists compared whole) whose values
     differ between runs, with each run's value (None where a run lacks the key), sorted by key."""
-    flats = []
-    for mission in missions:
-        if isinstance(mission, str):
-            try:
-                data = json.loads(mission) if mission.strip() else {}
-            except ValueError:
-                data = {}
-        else:
-            data = mission
-        flats.append(_flatten(data))
+    flats = [_flatten(mission_data(mission)) for mission in missions]
     keys = sorted(set().union(*flats)) if flats else []
     out = []
     for key in keys:
@@ -543,10 +537,7 @@ def comparison_table(metrics_list: Sequence[Mapping[str, MetricValue]], labels: 
         cells = ["[bold green]PASS[/]" if v.passed else "[bold red]FAIL[/]" for v in verdicts]
         table.add_row("[bold]verdict[/]", "", *cells, *([""] * (len(labels) - 1)))
     names = _metric_union(metrics_list)
-    for heading in (*HEADINGS, "Other"):
-        rows = [n for n in names if _heading_of(n) == heading]
-        if not rows:
-            continue
+    for heading, rows in _by_heading(names):
         if table.row_count:
             table.add_section()
         table.add_row(f"[bold]{heading}[/]", *([""] * (2 * len(labels))))
