@@ -157,9 +157,41 @@ static int is_number_char(char c) {
     return (c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.' || c == 'e' || c == 'E';
 }
 
-/* The numbers of text[a:b] in order (strings skipped) into out; returns how many there were. */
-static int64_t scan_span(const char *text, int64_t a, int64_t b, double *out, int64_t max_out) {
+/* The number that starts at text[i] (a '-' or a digit) into *value; returns where it ends.
+ * One pass: the digits of a number in slung's format are accumulated as they are met and the
+ * value formed as parse_number would; any other number goes to parse_number. */
+static int64_t take_number(const char *text, int64_t i, int64_t b, double *value) {
+    int64_t j = i + (text[i] == '-');
+    int digits = 0, frac = 0, seen_point = 0;
+    uint64_t mantissa = 0;
+    for (; j < b; j++) {
+        char d = text[j];
+        if (d >= '0' && d <= '9') {
+            digits += mantissa != 0 || d != '0';
+            mantissa = mantissa * 10 + (uint64_t)(d - '0');
+            frac += seen_point;
+        } else if (d == '.' && !seen_point) {
+            seen_point = 1;
+        } else {
+            break;
+        }
+    }
+    if ((j < b && is_number_char(text[j])) || digits > 15 || frac > 22) {
+        while (j < b && is_number_char(text[j])) j++;  /* an exponent, or not slung's format */
+        *value = parse_number(text + i, j - i);
+    } else {
+        double v = frac ? (double)mantissa / EXACT_POW10[frac] : (double)mantissa;
+        *value = text[i] == '-' ? -v : v;
+    }
+    return j;
+}
+
+/* The numbers of text[a:b] in order (strings skipped) into out, and where each one starts and
+ * ends into where (2 per number, if not NULL), at most max_out; returns how many there were. */
+static int64_t scan_span(const char *text, int64_t a, int64_t b, double *out, int64_t max_out,
+                         int64_t *where) {
     int64_t n = 0, i = a;
+    double ignored;
     while (i < b) {
         char c = text[i];
         if (c == '"') {
@@ -167,9 +199,11 @@ static int64_t scan_span(const char *text, int64_t a, int64_t b, double *out, in
             while (i < b && text[i] != '"') i += text[i] == '\\' ? 2 : 1;
             i++;
         } else if (c == '-' || (c >= '0' && c <= '9')) {
-            int64_t j = i;
-            while (j < b && is_number_char(text[j])) j++;
-            if (n < max_out) out[n] = parse_number(text + i, j - i);
+            int64_t j = take_number(text, i, b, n < max_out ? out + n : &ignored);
+            if (where && n < max_out) {
+                where[2 * n] = i;
+                where[2 * n + 1] = j;
+            }
             n++;
             i = j;
         } else {
@@ -179,44 +213,175 @@ static int64_t scan_span(const char *text, int64_t a, int64_t b, double *out, in
     return n;
 }
 
+/* Whether text[a:b] is the template message text[ta:tb] with other numbers in the same places
+ * (where: the template's numbers, per of them); if so its numbers are in row. Comparing the
+ * text between numbers with memcmp is several times faster than scanning it character by
+ * character, and checks more: the keys too, not only the count. */
+static int match_template(const char *text, int64_t ta, int64_t tb, const int64_t *where,
+                          int64_t per, int64_t a, int64_t b, double *row) {
+    int64_t p = a, prev = ta;
+    for (int64_t j = 0; j < per; j++) {
+        int64_t len = where[2 * j] - prev;
+        if (len > b - p || memcmp(text + p, text + prev, (size_t)len) != 0) return 0;
+        p += len;
+        if (p >= b || !(text[p] == '-' || (text[p] >= '0' && text[p] <= '9'))) return 0;
+        p = take_number(text, p, b, row + j);
+        prev = where[2 * j + 1];
+    }
+    return tb - prev == b - p && memcmp(text + p, text + prev, (size_t)(b - p)) == 0;
+}
+
+#define TEMPLATE_MAX_NUMBERS 64
+
 /*
  * The numbers of n messages buf[starts[k]:ends[k]], per_msg each, into out (n x per_msg).
  * Returns -1 when every message had exactly per_msg numbers, else the first message that did
- * not (the caller then decodes the messages one by one).
+ * not (the caller then decodes the messages one by one). A message is first matched against
+ * the last one scanned in full (its template); only where that fails is it scanned.
  */
 int64_t slung_scan_messages(const char *buf, const int64_t *starts, const int64_t *ends,
                             int64_t n, int64_t per_msg, double *out) {
+    int64_t where[2 * TEMPLATE_MAX_NUMBERS];
+    int64_t template = -1;
+    int use_template = per_msg <= TEMPLATE_MAX_NUMBERS;
     for (int64_t k = 0; k < n; k++) {
-        if (scan_span(buf, starts[k], ends[k], out + k * per_msg, per_msg) != per_msg) return k;
+        double *row = out + k * per_msg;
+        if (template >= 0 && match_template(buf, starts[template], ends[template], where,
+                                            per_msg, starts[k], ends[k], row)) continue;
+        if (scan_span(buf, starts[k], ends[k], row, per_msg, use_template ? where : NULL)
+            != per_msg) return k;
+        if (use_template) template = k;
     }
     return -1;
+}
+
+/* The JSON string value of "key" in buf[a:b] (quotes included) in *vs, *ve; 0 if there is none. */
+static int find_string(const char *buf, int64_t a, int64_t b, const char *key, int64_t key_len,
+                       int64_t *vs, int64_t *ve) {
+    for (int64_t i = a; i + key_len + 3 <= b; i++) {
+        if (buf[i] == '"' && memcmp(buf + i + 1, key, (size_t)key_len) == 0
+            && buf[i + 1 + key_len] == '"' && buf[i + 2 + key_len] == ':'
+            && buf[i + 3 + key_len] == '"') {
+            int64_t j = i + 4 + key_len;
+            while (j < b && buf[j] != '"') j += buf[j] == '\\' ? 2 : 1;
+            if (j >= b) return 0;
+            *vs = i + 3 + key_len;
+            *ve = j + 1;
+            return 1;
+        }
+    }
+    return 0;
 }
 
 /*
- * Where the string value of "key" is in each message: value_start/value_end bracket the JSON
- * string with its quotes. Returns -1 when every message has one, else the first that does not.
+ * The string value of "key" in each message, as an index into the n_cand candidate JSON texts
+ * cand[cand_off[c]:cand_off[c + 1]] (code[k] = -1 where it is none of them; value_start/end
+ * then bracket it, quotes included, for the caller to decode). Returns -1 when every message
+ * has the key, else the first that does not.
  */
-int64_t slung_find_strings(const char *buf, const int64_t *starts, const int64_t *ends,
-                           int64_t n, const char *key, int64_t key_len, int64_t *value_start,
-                           int64_t *value_end) {
+int64_t slung_match_strings(const char *buf, const int64_t *starts, const int64_t *ends,
+                            int64_t n, const char *key, int64_t key_len, const char *cand,
+                            const int64_t *cand_off, int64_t n_cand, int64_t *code,
+                            int64_t *value_start, int64_t *value_end) {
+    int64_t last = -1;  /* consecutive messages mostly share their value: try that one first */
     for (int64_t k = 0; k < n; k++) {
-        int64_t i = starts[k], b = ends[k], found = -1;
-        while (i + key_len + 3 <= b) {
-            if (buf[i] == '"' && memcmp(buf + i + 1, key, (size_t)key_len) == 0
-                && buf[i + 1 + key_len] == '"' && buf[i + 2 + key_len] == ':'
-                && buf[i + 3 + key_len] == '"') {
-                found = i + 3 + key_len;
+        int64_t vs, ve;
+        if (!find_string(buf, starts[k], ends[k], key, key_len, &vs, &ve)) return k;
+        value_start[k] = vs;
+        value_end[k] = ve;
+        code[k] = -1;
+        int64_t len = ve - vs;
+        for (int64_t t = 0; t <= n_cand; t++) {
+            int64_t c = t == 0 ? last : t - 1;
+            if (c < 0 || cand_off[c + 1] - cand_off[c] != len) continue;
+            if (memcmp(buf + vs, cand + cand_off[c], (size_t)len) == 0) {
+                code[k] = last = c;
                 break;
             }
-            i++;
         }
-        if (found < 0) return k;
-        int64_t j = found + 1;
-        while (j < b && buf[j] != '"') j += buf[j] == '\\' ? 2 : 1;
-        if (j >= b) return k;
-        value_start[k] = found;
-        value_end[k] = j + 1;
     }
     return -1;
 }
 
+/* How many numbers buf[a:b] holds (strings skipped), as the scanner counts them. */
+int64_t slung_count_numbers(const char *buf, int64_t a, int64_t b) {
+    return scan_span(buf, a, b, NULL, 0, NULL);
+}
+
+static uint64_t get_le(const uint8_t *p, int nbytes) {
+    uint64_t u = 0;
+    for (int b = nbytes - 1; b >= 0; b--) u = (u << 8) | p[b];
+    return u;
+}
+
+/*
+ * What the reader takes from one decompressed chunk, for n_channels channels in one call (one
+ * call per chunk: the per-call cost of ctypes is larger than the work for one channel).
+ *
+ * plan, 4 per channel: where the channel's Message Index entries (n x (log time u64, offset
+ * u64)) start in `index`, n, the channel id, and whether to scan its numbers. Each entry must
+ * point at a Message record (opcode 0x05) of that channel that ends inside the chunk.
+ *
+ * For channel c: positions gets its starts, ends (of each message's data, in `gathered`) and
+ * log times (as written in the record itself, which the chunk's checksum covers), n each, the
+ * channels one after another; gathered gets its messages' data one after another; status[3c]
+ * is -1, or the first entry that is bad (then nothing after it is filled); status[3c + 1] the
+ * count of numbers per message when every message has as many as the first (the matrix of them
+ * follows the previous channel's in `numbers`), else -1; status[3c + 2] its gathered length.
+ */
+void slung_take_chunk(const uint8_t *chunk, int64_t size, const uint8_t *index,
+                      const int64_t *plan, int64_t n_channels, int64_t *positions,
+                      int64_t *status, double *numbers, int64_t numbers_cap, uint8_t *gathered,
+                      int64_t gathered_cap) {
+    /* opcode 1, record length 8, channel 2, sequence 4, log time 8, publish time 8 */
+    const int64_t header = 1 + 8 + 2 + 4 + 8 + 8;
+    int64_t *starts = positions, used_numbers = 0, used_gathered = 0;
+    for (int64_t c = 0; c < n_channels; c++) {
+        const uint8_t *entries = index + plan[4 * c];
+        int64_t n = plan[4 * c + 1], channel = plan[4 * c + 2], scan = plan[4 * c + 3];
+        int64_t *ends = starts + n, *times = ends + n;
+        status[3 * c] = status[3 * c + 1] = -1;
+        status[3 * c + 2] = 0;
+        for (int64_t k = 0; k < n; k++) {
+            uint64_t at = get_le(entries + 16 * k + 8, 8);
+            if (at > (uint64_t)size || (uint64_t)size - at < (uint64_t)header) {
+                status[3 * c] = k;
+                return;
+            }
+            const uint8_t *rec = chunk + at;
+            uint64_t length = get_le(rec + 1, 8);
+            if (rec[0] != 0x05 || (int64_t)get_le(rec + 9, 2) != channel
+                || length < (uint64_t)(header - 9) || length > (uint64_t)size - at - 9) {
+                status[3 * c] = k;
+                return;
+            }
+            starts[k] = (int64_t)at + header;
+            ends[k] = (int64_t)(at + 9 + length);
+            times[k] = (int64_t)get_le(rec + 15, 8);
+        }
+        if (scan && n > 0) {
+            const char *text = (const char *)chunk;
+            int64_t per = scan_span(text, starts[0], ends[0], NULL, 0, NULL);
+            if (per <= (numbers_cap - used_numbers) / n
+                && slung_scan_messages(text, starts, ends, n, per, numbers + used_numbers) < 0) {
+                status[3 * c + 1] = per;
+                used_numbers += n * per;
+            }
+        }
+        int64_t pos = 0;
+        for (int64_t k = 0; k < n; k++) {
+            int64_t len = ends[k] - starts[k];
+            if (len > gathered_cap - used_gathered - pos) {  /* entries that repeat a record */
+                status[3 * c] = k;
+                return;
+            }
+            memcpy(gathered + used_gathered + pos, chunk + starts[k], (size_t)len);
+            starts[k] = pos;
+            pos += len;
+            ends[k] = pos;
+        }
+        status[3 * c + 2] = pos;
+        used_gathered += pos;
+        starts += 3 * n;
+    }
+}

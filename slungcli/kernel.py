@@ -10,6 +10,7 @@ from __future__ import annotations
 import ctypes
 import importlib.util
 import os
+from typing import Any
 
 import numpy as np
 
@@ -36,12 +37,19 @@ def _load() -> ctypes.CDLL | None:
     lib.slung_control.argtypes = [_double_p, _double_p, _double_p, _double_p]
     lib.slung_plant_derivative.restype = None
     lib.slung_plant_derivative.argtypes = [_double_p, dbl, dbl, dbl, dbl, _double_p, _double_p]
+    # message bytes are passed by address (bytes, bytearray or uint8 array: see _addr)
+    ptr = ctypes.c_void_p
     lib.slung_scan_messages.restype = i64
-    lib.slung_scan_messages.argtypes = [ctypes.c_char_p, _int64_p, _int64_p, i64, i64,
-                                        _double_p]
-    lib.slung_find_strings.restype = i64
-    lib.slung_find_strings.argtypes = [ctypes.c_char_p, _int64_p, _int64_p, i64,
-                                       ctypes.c_char_p, i64, _int64_p, _int64_p]
+    lib.slung_scan_messages.argtypes = [ptr, _int64_p, _int64_p, i64, i64, _double_p]
+    lib.slung_match_strings.restype = i64
+    lib.slung_match_strings.argtypes = [ptr, _int64_p, _int64_p, i64, ctypes.c_char_p, i64,
+                                        ctypes.c_char_p, _int64_p, i64, _int64_p, _int64_p,
+                                        _int64_p]
+    lib.slung_count_numbers.restype = i64
+    lib.slung_count_numbers.argtypes = [ptr, i64, i64]
+    lib.slung_take_chunk.restype = None
+    lib.slung_take_chunk.argtypes = [ptr, i64, ctypes.c_char_p, _int64_p, i64, _int64_p,
+                                     _int64_p, _double_p, i64, ptr, i64]
     u8 = ctypes.POINTER(ctypes.c_uint8)
     lib.slung_render.restype = i64
     lib.slung_render.argtypes = [_double_p, i64, _int64_p, _int64_p, _int64_p, _int64_p, u8,
@@ -70,24 +78,56 @@ def _u8(a: np.ndarray):
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_uint8))
 
 
-def scan_messages(data: bytes, starts: np.ndarray, ends: np.ndarray, per_message: int,
+def _addr(data: Any) -> tuple[int, np.ndarray]:
+    """The address of a bytes-like object's bytes, and the array that keeps it alive."""
+    view = np.frombuffer(data, dtype=np.uint8)
+    return view.ctypes.data, view
+
+
+def scan_messages(data: Any, starts: np.ndarray, ends: np.ndarray, per_message: int,
                   out: np.ndarray) -> int:
     """The numbers of messages data[starts[k]:ends[k]] into out (n, per_message); -1 when each
     had exactly per_message numbers, else the first message that did not."""
-    return _LIB.slung_scan_messages(data, _i(starts), _i(ends), starts.shape[0], per_message,
+    address, _keep = _addr(data)
+    return _LIB.slung_scan_messages(address, _i(starts), _i(ends), starts.shape[0], per_message,
                                     _d(out))
 
 
-def find_strings(data: bytes, starts: np.ndarray, ends: np.ndarray, key: str
-                 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Where the JSON string value of `key` lies in each message (quotes included), or None if
-    a message has none."""
+def match_strings(data: Any, starts: np.ndarray, ends: np.ndarray, key: str,
+                  candidates: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The JSON string value of `key` in each message data[starts[k]:ends[k]] as an index into
+    `candidates` (JSON texts, quotes included), -1 where it is none of them, with where each
+    value lies (quotes included); None if a message has no such string."""
     n = starts.shape[0]
+    code = np.empty(n, np.int64)
     value_start, value_end = np.empty(n, np.int64), np.empty(n, np.int64)
     raw = key.encode()
-    bad = _LIB.slung_find_strings(data, _i(starts), _i(ends), n, raw, len(raw), _i(value_start),
-                                  _i(value_end))
-    return (value_start, value_end) if bad < 0 else None
+    cand_off = np.concatenate([[0], np.cumsum([len(c) for c in candidates])]).astype(np.int64)
+    address, _keep = _addr(data)
+    bad = _LIB.slung_match_strings(address, _i(starts), _i(ends), n, raw, len(raw),
+                                   b"".join(candidates), _i(cand_off), len(candidates), _i(code),
+                                   _i(value_start), _i(value_end))
+    return (code, value_start, value_end) if bad < 0 else None
+
+
+def count_numbers(data: Any, start: int, end: int) -> int:
+    """How many numbers data[start:end] holds, as scan_messages counts them."""
+    address, _keep = _addr(data)
+    return _LIB.slung_count_numbers(address, start, end)
+
+
+def take_chunk(chunk: np.ndarray, index: bytes, plan: np.ndarray, numbers: np.ndarray,
+               gathered: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """slung_take_chunk (see _cjson.c): the messages of several channels of one decompressed
+    chunk, located by their Message Index entries in `index`, checked, their numbers scanned
+    into `numbers` and their data copied into `gathered`. Returns (positions, status)."""
+    plan = np.ascontiguousarray(plan, dtype=np.int64)
+    positions = np.empty(3 * int(plan[:, 1].sum()), np.int64)
+    status = np.empty(3 * plan.shape[0], np.int64)
+    _LIB.slung_take_chunk(chunk.ctypes.data, chunk.shape[0], index, _i(plan), plan.shape[0],
+                          _i(positions), _i(status), _d(numbers), numbers.shape[0],
+                          gathered.ctypes.data, gathered.shape[0])
+    return positions, status
 
 
 def render(values, ts_sec, ts_nsec, log_ns, phase, str_blob, str_off, const_blob, piece_off,

@@ -24,9 +24,13 @@ reader needs for the record's non-array fields, as exact JSON: `cable_length_m`,
 `reference_path_m`, `waypoints_m`, `phase_names` and `log_format`. Attachments `mission.yaml`
 (application/yaml) and `mission.json` (application/json), created and logged at EPOCH_NS.
 
+Chunks of about 1 MiB (uncompressed), each one zstd frame, with the CRC of its records.
+
 The writer builds the file bytes itself (templates + a compiled formatter, bulk chunk assembly)
-because the `mcap` Writer with `json.dumps` takes seconds for a 240 s run; the reader goes
-through `mcap.reader.make_reader`. The same RunRecord always gives the same bytes.
+because the `mcap` Writer with `json.dumps` takes seconds for a 240 s run. The reader takes the
+summary, metadata and attachments from `mcap.reader.make_reader`, and the messages it needs
+straight out of the chunks by their message indexes (numbers scanned in C). The same RunRecord
+always gives the same bytes.
 """
 
 from __future__ import annotations
@@ -855,11 +859,21 @@ class _Table:
     def column(self, name: str, keys: str = "") -> np.ndarray:
         return _column(self.messages, self.topic, name, keys)
 
-    def strings(self, name: str) -> list[str]:
-        values = [_get(m, self.topic, name) for m in self.messages]
-        if not all(isinstance(v, str) for v in values):
-            raise LogError(f"{self.topic}: a message's {name} is not a string")
-        return values
+    def string_codes(self, name: str, names: list[str]) -> tuple[np.ndarray, list[str]]:
+        """Each message's string `name` as an index into `names`, extended in order of first
+        appearance by values it lacks."""
+        names = list(names)
+        lookup = {value: k for k, value in enumerate(names)}
+        codes = []
+        for message in self.messages:
+            value = _get(message, self.topic, name)
+            if not isinstance(value, str):
+                raise LogError(f"{self.topic}: a message's {name} is not a string")
+            if value not in lookup:
+                lookup[value] = len(names)
+                names.append(value)
+            codes.append(lookup[value])
+        return np.array(codes, dtype=np.int64), names
 
     def times_s(self) -> np.ndarray:
         return _times_s(self.messages, self.topic)
@@ -871,7 +885,7 @@ class _ScannedTable(_Table):
     The numbers of all messages are scanned by the compiled scanner straight out of the
     decompressed chunks and laid out as a matrix, one column per numeric field in the order the
     first message has them: ~20x faster than json.loads, which builds a dict per message.
-    Strings are located by key, and decoded once per distinct value.
+    String values are matched against the expected ones in C; others are decoded one by one.
     """
 
     def __init__(self, topic: str, segments: list[_Segment], order: np.ndarray | None,
@@ -891,23 +905,27 @@ class _ScannedTable(_Table):
             raise LogError(f"{self.topic}: a message lacks a number {name} {keys}") from None
         return self.matrix[:, cols[0]].copy() if not keys else self.matrix[:, cols].copy()
 
-    def strings(self, name: str) -> list[str]:
+    def string_codes(self, name: str, names: list[str]) -> tuple[np.ndarray, list[str]]:
         from slungcli import kernel
 
-        decoded: dict[bytes, str] = {}
-        out: list[str] = []
+        names = list(names)
+        candidates = [json.dumps(n).encode() for n in names]
+        codes = []
         for seg in self.segments:
-            where = kernel.find_strings(seg.data, seg.starts, seg.ends, name)
-            if where is None:
+            found = kernel.match_strings(seg.data, seg.starts, seg.ends, name, candidates)
+            if found is None:
                 raise LogError(f"{self.topic}: a message lacks the string field {name}")
-            data = seg.data
-            for a, b in zip(where[0].tolist(), where[1].tolist(), strict=True):
-                text = data[a:b]
-                value = decoded.get(text)
-                if value is None:
-                    value = decoded[text] = json.loads(text)
-                out.append(value)
-        return out if self.order is None else [out[k] for k in self.order.tolist()]
+            code, value_start, value_end = found
+            for k in np.flatnonzero(code < 0).tolist():  # not one of names (or escaped otherwise)
+                value = json.loads(seg.data[value_start[k]:value_end[k]])
+                if not isinstance(value, str):
+                    raise LogError(f"{self.topic}: a message's {name} is not a string")
+                if value not in names:
+                    names.append(value)
+                code[k] = names.index(value)
+            codes.append(code)
+        code = np.concatenate(codes) if codes else np.zeros(0, np.int64)
+        return (code if self.order is None else code[self.order]), names
 
     def times_s(self) -> np.ndarray:
         stamps = self.column("timestamp", ("sec", "nsec")).astype(np.int64)
@@ -934,31 +952,25 @@ def _numeric_paths(message: dict, prefix: tuple = ()) -> list[tuple]:
 
 
 def _table(topic: str, segments: list[_Segment], order: np.ndarray | None) -> _Table:
-    """Decode one topic's messages: scanned when the compiled scanner is there and every message
-    has the first one's layout, json.loads otherwise."""
+    """Decode one topic's messages: from the scanned numbers when the compiled scanner is there
+    and every message has the first one's layout, json.loads otherwise."""
     from slungcli import kernel
 
     segments = [seg for seg in segments if seg.starts.size]
-    n = sum(seg.starts.size for seg in segments)
-    if n and kernel.COMPILED:
+    if segments and kernel.COMPILED:
         head = segments[0]
         first = json.loads(head.data[int(head.starts[0]):int(head.ends[0])])
         paths = _numeric_paths(first)
-        if paths:
-            matrix = np.empty((n, len(paths)))
-            rows = np.concatenate([[0], np.cumsum([seg.starts.size for seg in segments])])
-
-            def scan(k: int) -> bool:
-                seg = segments[k]
-                return kernel.scan_messages(seg.data, seg.starts, seg.ends, len(paths),
-                                            matrix[rows[k]:rows[k + 1]]) < 0
-
-            with ThreadPoolExecutor(max_workers=2) as pool:  # the scanner releases the GIL
-                same_layout = all(pool.map(scan, range(len(segments))))
-            if same_layout:  # else a message has another layout: decode them all as JSON
-                if order is not None:
-                    matrix = matrix[order]
-                return _ScannedTable(topic, segments, order, first, matrix)
+        for seg in segments:
+            if seg.numbers is None:
+                _scan(seg)
+        if paths and all(seg.numbers is not None and seg.numbers.shape[1] == len(paths)
+                         for seg in segments):
+            matrix = np.concatenate([seg.numbers for seg in segments])
+            if order is not None:
+                matrix = matrix[order]
+            return _ScannedTable(topic, segments, order, first, matrix)
+    # else a message has another layout (or nothing is compiled): decode them all as JSON
     return _Table(topic, json.loads(b"[" + b",".join(_messages(segments, order)) + b"]"))
 
 
@@ -967,10 +979,39 @@ class _Segment:
 
     def __init__(self, data: bytes, starts: np.ndarray, ends: np.ndarray, times: np.ndarray):
         self.data, self.starts, self.ends, self.times = data, starts, ends, times
+        # the numbers of each message, one row each, once _scan has found them all alike
+        self.numbers: np.ndarray | None = None
 
     def messages(self) -> list[bytes]:
         data = self.data
-        return [data[a:b] for a, b in zip(self.starts.tolist(), self.ends.tolist(), strict=True)]
+        return [bytes(data[a:b])
+                for a, b in zip(self.starts.tolist(), self.ends.tolist(), strict=True)]
+
+
+def _decompress_into(packed: bytes, out: np.ndarray) -> bool:
+    """Decompress zstd data into `out`; False unless it is exactly out's size."""
+    with zstandard.ZstdDecompressor().stream_reader(packed, read_across_frames=True) as reader:
+        view = memoryview(out)
+        filled = 0
+        while filled < len(view):
+            got = reader.readinto(view[filled:])
+            if not got:
+                break
+            filled += got
+        return filled == len(view) and not reader.read(1)
+
+
+def _scan(seg: _Segment) -> None:
+    """Scan the numbers of seg's messages (compiled scanner): kept in seg.numbers when every
+    message has as many as the first one."""
+    from slungcli import kernel
+
+    if not seg.starts.size:
+        return
+    per_message = kernel.count_numbers(seg.data, int(seg.starts[0]), int(seg.ends[0]))
+    numbers = np.empty((seg.starts.size, per_message))
+    if kernel.scan_messages(seg.data, seg.starts, seg.ends, per_message, numbers) < 0:
+        seg.numbers = numbers
 
 
 def _segment_of(datas: list[bytes], times: list[int]) -> _Segment:
@@ -991,6 +1032,29 @@ def _read_iter(reader: Any, topics: list[str]) -> dict[str, list[_Segment]]:
     return {t: [_segment_of(raw[t], times[t])] for t in topics}
 
 
+def _cut_numpy(chunk: np.ndarray, record: bytes, at: int, n: int, channel: int, offset: int
+               ) -> _Segment:
+    """kernel.take_chunk for one channel, in numpy (when nothing is compiled; nothing scanned).
+    The `n` Message Index entries at record[at:] must each point at a Message record of
+    `channel` inside the chunk."""
+    size = chunk.shape[0]
+    starts = np.frombuffer(record, "<u8", 2 * n, at)[1::2].astype(np.int64)
+    if starts.size and (starts.min() < 0 or starts.max() + 31 > size):
+        raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
+    # Record header: opcode, length (u64), channel (u16), sequence (u32), log time (u64).
+    fields = chunk[starts[:, None] + np.arange(23)]
+    length = fields[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
+    channel_ids = fields[:, 9].astype(np.int64) | (fields[:, 10].astype(np.int64) << 8)
+    ends = starts + 9 + length
+    if np.any(fields[:, 0] != 0x05) or np.any(channel_ids != channel) or np.any(length < 22) \
+            or np.any(ends > size):
+        raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
+    log_time = fields[:, 15:23].copy().view("<u8")[:, 0].astype(np.int64)
+    return _segment_of([chunk[a:b].tobytes() for a, b in zip((starts + 31).tolist(),
+                                                             ends.tolist(), strict=True)],
+                       log_time.tolist())
+
+
 def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
                   ) -> dict[str, list[_Segment]] | None:
     """Message data and log times per topic, cut out of each chunk by its message indexes.
@@ -1001,6 +1065,8 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
     are touched. Returns None when the file does not have what this needs (then the caller
     uses iter_messages). Chunk CRCs are checked.
     """
+    from slungcli import kernel
+
     ids = {cid: ch.topic for cid, ch in summary.channels.items() if ch.topic in topics}
     chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
     if not chunks or any(c.compression not in ("zstd", "") or not c.message_index_offsets
@@ -1013,8 +1079,9 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
         stream.seek(ci.chunk_start_offset)
         records[ci.chunk_start_offset] = stream.read(ci.chunk_length + ci.message_index_length)
 
+    local = threading.local()
+
     def cut(ci: Any) -> list[tuple[str, _Segment]]:
-        out: list[tuple[str, _Segment]] = []
         wanted = [(cid, off) for cid, off in ci.message_index_offsets.items() if cid in ids]
         if not wanted:
             return []
@@ -1025,33 +1092,51 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
         if opcode != 0x06 or head + 8 + packed_len > ci.chunk_length:
             raise LogError(f"corrupt MCAP file: bad chunk record at byte {ci.chunk_start_offset}")
         packed = record[head + 8 : head + 8 + packed_len]
-        data = zstandard.decompress(packed, max_output_size=size) if ci.compression else packed
-        if len(data) != size or (crc and zlib.crc32(data) != crc):
+        if ci.compression:
+            # Into one buffer per thread, reused: writing 145 MB of fresh memory (one new bytes
+            # object per chunk) costs more page faults than the decompression itself.
+            if getattr(local, "buffer", None) is None or local.buffer.shape[0] < size:
+                local.buffer = np.empty(max(size, CHUNK_BYTES + CHUNK_BYTES // 2), np.uint8)
+            data = local.buffer[:size]
+            complete = _decompress_into(packed, data)
+        else:
+            data, complete = np.frombuffer(packed, np.uint8), len(packed) == size
+        if not complete or (crc and zlib.crc32(data) != crc):
             raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} fails "
                            "its CRC check")
-        view = np.frombuffer(data, dtype=np.uint8)
+        plan = []
         for cid, offset in wanted:
             at = offset - ci.chunk_start_offset
             op, _, channel, nbytes = struct.unpack_from("<BQHI", record, at)
-            if op != 0x07 or channel != cid or at + 15 + nbytes > len(record):
+            if op != 0x07 or channel != cid or at + 15 + nbytes > len(record) or nbytes % 16:
                 raise LogError(f"corrupt MCAP file: bad message index at byte {offset}")
-            entries = np.frombuffer(record, "<u8", nbytes // 8, at + 15).reshape(-1, 2)
-            starts = entries[:, 1].astype(np.int64)
-            if starts.size and (starts.min() < 0 or starts.max() + 31 > size):
-                raise LogError(f"corrupt MCAP file: bad message index at byte {offset}")
-            # Record header: opcode, length (u64), channel (u16): check all of them at once.
-            fields = view[starts[:, None] + np.arange(11)]
-            length = fields[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
-            channel_ids = fields[:, 9].astype(np.int64) | (fields[:, 10].astype(np.int64) << 8)
-            ends = starts + 9 + length
-            if np.any(fields[:, 0] != 0x05) or np.any(channel_ids != cid) or np.any(ends > size):
+            # entries start 15 bytes in: opcode, record length (u64), channel, entries length
+            plan.append((at + 15, nbytes // 16, cid, int(ids[cid] != EVENTS_TOPIC)))
+        if not kernel.COMPILED:
+            return [(ids[cid], _cut_numpy(data, record, at, n, cid, offset))
+                    for (at, n, cid, _), (_, offset) in zip(plan, wanted, strict=True)]
+        # Every channel in one compiled call, on this worker thread while the chunk is in
+        # cache; the numbers scanned (at most one per two bytes) and the data copied into
+        # scratch space of this thread, then out of it.
+        if getattr(local, "gathered", None) is None or local.gathered.shape[0] < size:
+            local.gathered = np.empty(size, np.uint8)
+            local.numbers = np.empty(size // 2 + len(plan), np.float64)
+        gathered, numbers = local.gathered, local.numbers[: size // 2 + len(plan)]
+        positions, status = kernel.take_chunk(data, record, np.array(plan), numbers, gathered)
+        out, at_position, at_number, at_gathered = [], 0, 0, 0
+        for c, ((_, n, cid, _), (_, offset)) in enumerate(zip(plan, wanted, strict=True)):
+            bad, per_message, length = status[3 * c : 3 * c + 3].tolist()
+            if bad >= 0:
                 raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
-            # The log time inside each record (covered by the chunk's CRC, unlike the index's
-            # copy): opcode 1, length 8, channel 2, sequence 4, then log_time (u64).
-            log_time = view[starts[:, None] + np.arange(15, 23)].copy().view("<u8")[:, 0]
-            # A Message record's data starts 31 bytes in (header 9, channel, sequence, 2 times).
-            out.append((ids[cid], _Segment(data, starts + 31, ends, log_time.astype(np.int64))))
-
+            starts, ends, times = positions[at_position : at_position + 3 * n].reshape(3, n)
+            segment = _Segment(gathered[at_gathered : at_gathered + length].tobytes(), starts,
+                               ends, times)
+            if per_message >= 0:
+                block = numbers[at_number : at_number + n * per_message]
+                segment.numbers = block.reshape(n, per_message).copy()
+                at_number += n * per_message
+            out.append((ids[cid], segment))
+            at_position, at_gathered = at_position + 3 * n, at_gathered + length
         return out
 
     segments: dict[str, list[_Segment]] = {t: [] for t in topics}
@@ -1127,15 +1212,9 @@ def _rebuild(
 
     names = list(phase_names)
     phase_index = np.zeros(0, dtype=np.int64)
-    if "/reference" in tables:
-        lookup = {name: k for k, name in enumerate(names)}
-        index = []
-        for phase in tables["/reference"].strings("phase"):
-            if phase not in lookup:  # a phase missing from slung.scene: keep it, in order seen
-                lookup[phase] = len(names)
-                names.append(phase)
-            index.append(lookup[phase])
-        phase_index = np.array(index, dtype=np.int64).reshape(n)
+    if "/reference" in tables:  # a phase missing from slung.scene is kept, in order seen
+        phase_index, names = tables["/reference"].string_codes("phase", names)
+        phase_index = phase_index.reshape(n)
 
     quat = vec("/quad", "orientation", "xyzw")
     events = []

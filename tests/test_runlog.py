@@ -492,6 +492,68 @@ def test_reads_the_log_rewritten_by_another_writer(
     assert back.mission_yaml == record.mission_yaml
 
 
+
+def _rewritten(data: bytes, edit) -> bytes:
+    """The log's messages, metadata and attachments through mcap's Writer (zstd chunks with
+    message indexes: read_run's fast path), each message's data passed through edit(topic,
+    sequence, data)."""
+    reader = make_reader(io.BytesIO(data))
+    summary = reader.get_summary()
+    out = io.BytesIO()
+    writer = Writer(out, chunk_size=4096)
+    writer.start()
+    ids = {}
+    for channel in summary.channels.values():
+        schema = summary.schemas[channel.schema_id]
+        sid = writer.register_schema(schema.name, schema.encoding, schema.data)
+        ids[channel.id] = writer.register_channel(channel.topic, channel.message_encoding, sid)
+    for _, channel, m in reader.iter_messages():
+        body = edit(channel.topic, m.sequence, m.data)
+        writer.add_message(ids[channel.id], m.log_time, body, m.publish_time, m.sequence)
+    for meta in reader.iter_metadata():
+        writer.add_metadata(meta.name, meta.metadata)
+    for a in reader.iter_attachments():
+        writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
+    writer.finish()
+    return out.getvalue()
+
+
+def test_messages_of_another_layout_and_unknown_phases(record: RunRecord, data: bytes) -> None:
+    """A message with more fields than the first (the scanner's layout then fails: JSON decodes
+    that topic), a phase not in slung.scene, and one written with a JSON escape."""
+    def edit(topic: str, sequence: int, body: bytes) -> bytes:
+        if topic == "/load" and sequence == 7:
+            return body.replace(b'{"timestamp"', b'{"extra":{"a":1,"b":[2,3]},"timestamp"', 1)
+        if topic == "/reference" and sequence == 3:
+            return body.replace(b'"phase":"waypoint 1"', b'"phase":"hover \\u00b0"')
+        if topic == "/reference" and sequence == 4:
+            return body.replace(b'"phase":"waypoint 1"', b'"phase":"waypoint \\u0031"')
+        return body
+
+    back = read_run(io.BytesIO(_rewritten(data, edit)))
+    np.testing.assert_allclose(back.load_position_m, record.load_position_m, rtol=TOL, atol=TOL)
+    np.testing.assert_allclose(back.tension_n, record.tension_n, rtol=TOL, atol=TOL)
+    phases = [back.phase(i) for i in range(back.n_samples)]
+    want = [record.phase(i) for i in range(record.n_samples)]
+    want[3] = "hover \u00b0"
+    assert phases == want
+    assert back.phase_names == (*record.phase_names, "hover \u00b0")
+
+
+def test_fast_path_without_the_compiled_scanner(
+    monkeypatch: pytest.MonkeyPatch, record: RunRecord, data: bytes
+) -> None:
+    """The message-index path in numpy only (no compiled kernel) gives the same record."""
+    from slungcli import kernel
+
+    fast = read_run(io.BytesIO(data))
+    monkeypatch.setattr(kernel, "COMPILED", False)
+    plain = read_run(io.BytesIO(data))
+    for name in ARRAY_FIELDS:
+        np.testing.assert_array_equal(getattr(fast, name), getattr(plain, name), err_msg=name)
+    assert fast.events == plain.events and fast.phase_names == plain.phase_names
+
+
 # --------------------------------------------------------------------------------- errors
 
 
@@ -544,6 +606,35 @@ def test_corrupt_chunk(data: bytes) -> None:
         broken[k : k + 4] = bytes(b ^ 0x5A for b in broken[k : k + 4])
         assert "corrupt" in _one_line_log_error(bytes(broken))
 
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("target", ["other channel", "inside a record", "past the chunk"])
+def test_wrong_message_index_entry(
+    monkeypatch: pytest.MonkeyPatch, data: bytes, compiled: bool, target: str
+) -> None:
+    """A Message Index entry that does not point at a Message record of its channel inside the
+    chunk (the index is not covered by the chunk's CRC): a one-line LogError."""
+    from slungcli import kernel
+
+    if compiled and not kernel.COMPILED:
+        pytest.skip("the compiled kernel is not built")
+    monkeypatch.setattr(kernel, "COMPILED", compiled)
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    ids = {ch.topic: cid for cid, ch in summary.channels.items()}
+    ci = summary.chunk_indexes[0]
+    at = ci.message_index_offsets[ids["/load"]]
+    opcode, _, channel, nbytes = struct.unpack_from("<BQHI", data, at)
+    assert (opcode, channel) == (0x07, ids["/load"]) and nbytes >= 32
+    (first_offset,) = struct.unpack_from("<Q", data, at + 15 + 8)
+    cable_at = ci.message_index_offsets[ids["/cable"]]
+    (cable_offset,) = struct.unpack_from("<Q", data, cable_at + 15 + 8)
+    offset = {"other channel": cable_offset, "inside a record": first_offset + 5,
+              "past the chunk": ci.uncompressed_size - 10}[target]
+    broken = bytearray(data)
+    struct.pack_into("<Q", broken, at + 15 + 8, offset)
+    message = _one_line_log_error(bytes(broken), ["/load"])
+    assert "message index" in message and "corrupt" in message
 
 def test_corrupt_summary(data: bytes) -> None:
     reader = make_reader(io.BytesIO(data))
