@@ -237,20 +237,24 @@ static int match_template(const char *text, int64_t ta, int64_t tb, const int64_
  * The numbers of n messages buf[starts[k]:ends[k]], per_msg each, into out (n x per_msg).
  * Returns -1 when every message had exactly per_msg numbers, else the first message that did
  * not (the caller then decodes the messages one by one). A message is first matched against
- * the last one scanned in full (its template); only where that fails is it scanned.
+ * the last one scanned in full (its template); only where that fails is it scanned. If
+ * template_of is not NULL it gets, for each message, the message whose text it has between
+ * its numbers (itself where it was scanned): the same strings, so those need finding once.
  */
 int64_t slung_scan_messages(const char *buf, const int64_t *starts, const int64_t *ends,
-                            int64_t n, int64_t per_msg, double *out) {
+                            int64_t n, int64_t per_msg, double *out, int64_t *template_of) {
     int64_t where[2 * TEMPLATE_MAX_NUMBERS];
     int64_t template = -1;
     int use_template = per_msg <= TEMPLATE_MAX_NUMBERS;
     for (int64_t k = 0; k < n; k++) {
         double *row = out + k * per_msg;
-        if (template >= 0 && match_template(buf, starts[template], ends[template], where,
-                                            per_msg, starts[k], ends[k], row)) continue;
-        if (scan_span(buf, starts[k], ends[k], row, per_msg, use_template ? where : NULL)
-            != per_msg) return k;
-        if (use_template) template = k;
+        if (template < 0 || !match_template(buf, starts[template], ends[template], where,
+                                            per_msg, starts[k], ends[k], row)) {
+            if (scan_span(buf, starts[k], ends[k], row, per_msg, use_template ? where : NULL)
+                != per_msg) return k;
+            template = use_template ? k : -1;
+        }
+        if (template_of) template_of[k] = template < 0 ? k : template;
     }
     return -1;
 }
@@ -322,9 +326,9 @@ static uint64_t get_le(const uint8_t *p, int nbytes) {
  * u64)) start in `index`, n, the channel id, and whether to scan its numbers. Each entry must
  * point at a Message record (opcode 0x05) of that channel that ends inside the chunk.
  *
- * For channel c: positions gets its starts, ends (of each message's data, in `gathered`) and
- * log times (as written in the record itself, which the chunk's checksum covers), n each, the
- * channels one after another; gathered gets its messages' data one after another; status[3c]
+ * For channel c: positions gets its starts, ends (of each message's data, in `gathered`), log
+ * times (as written in the record itself, which the chunk's checksum covers) and templates (see
+ * slung_scan_messages; -1 where not scanned), n each, the channels one after another; gathered gets its messages' data one after another; status[3c]
  * is -1, or the first entry that is bad (then nothing after it is filled); status[3c + 1] the
  * count of numbers per message when every message has as many as the first (the matrix of them
  * follows the previous channel's in `numbers`), else -1; status[3c + 2] its gathered length.
@@ -339,7 +343,7 @@ void slung_take_chunk(const uint8_t *chunk, int64_t size, const uint8_t *index,
     for (int64_t c = 0; c < n_channels; c++) {
         const uint8_t *entries = index + plan[4 * c];
         int64_t n = plan[4 * c + 1], channel = plan[4 * c + 2], scan = plan[4 * c + 3];
-        int64_t *ends = starts + n, *times = ends + n;
+        int64_t *ends = starts + n, *times = ends + n, *templates = times + n;
         status[3 * c] = status[3 * c + 1] = -1;
         status[3 * c + 2] = 0;
         for (int64_t k = 0; k < n; k++) {
@@ -359,13 +363,17 @@ void slung_take_chunk(const uint8_t *chunk, int64_t size, const uint8_t *index,
             ends[k] = (int64_t)(at + 9 + length);
             times[k] = (int64_t)get_le(rec + 15, 8);
         }
+        for (int64_t k = 0; k < n; k++) templates[k] = -1;
         if (scan && n > 0) {
             const char *text = (const char *)chunk;
             int64_t per = scan_span(text, starts[0], ends[0], NULL, 0, NULL);
             if (per <= (numbers_cap - used_numbers) / n
-                && slung_scan_messages(text, starts, ends, n, per, numbers + used_numbers) < 0) {
+                && slung_scan_messages(text, starts, ends, n, per, numbers + used_numbers,
+                                       templates) < 0) {
                 status[3 * c + 1] = per;
                 used_numbers += n * per;
+            } else {
+                for (int64_t k = 0; k < n; k++) templates[k] = -1;
             }
         }
         int64_t pos = 0;
@@ -382,6 +390,6 @@ void slung_take_chunk(const uint8_t *chunk, int64_t size, const uint8_t *index,
         }
         status[3 * c + 2] = pos;
         used_gathered += pos;
-        starts += 3 * n;
+        starts += 4 * n;
     }
 }

@@ -13,7 +13,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, NoReturn
 
@@ -59,6 +58,8 @@ def write_atomic(path: Path, data: bytes) -> None:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         fail(f"{path}: folder {folder} does not exist")
+    import tempfile  # here: 5 ms that analyze without outputs does not need
+
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
     except OSError as exc:
@@ -392,6 +393,11 @@ def check(
 ANALYZE_TOPICS = ("/load", "/cable", "/quad", "/control", "/reference", "/events")
 
 
+def _import_table_modules() -> None:
+    import rich.console
+    import rich.table  # noqa: F401
+
+
 def _read_log(path: Path):
     from slungcli.runlog import LogError, read_run
 
@@ -495,7 +501,14 @@ def analyze(
             file_criteria = report.parse_criteria_yaml(text, str(criteria_file))
     except report.CriteriaError as exc:
         fail(str(exc))
+    # The table needs rich (~30 ms to import): import it on a thread of its own while the logs
+    # are read, which keeps both cores busy with C code that releases the GIL.
+    import threading
+
+    table_modules = threading.Thread(target=_import_table_modules, daemon=True)
+    table_modules.start()
     records = [_read_log(path) for path in runs]
+    table_modules.join()
     overrides = {"residual_window_s": residual_window, "swing_threshold_deg": swing_threshold,
                  "tracking_tolerance_m": tolerance}
     results = []
@@ -516,7 +529,7 @@ def analyze(
         out.print(report.render_report(metrics, verdict, record.metadata))
         document = report.analysis_document(metrics, criteria, verdict, record.metadata,
                                             source=str(path), params=params)
-        xml = report.junit_xml(verdict, record.metadata)
+        xml = report.junit_xml(verdict, record.metadata) if junit is not None else ""
     else:
         labels = _labels(runs)
         metrics_list = [r[3] for r in results]

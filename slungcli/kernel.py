@@ -40,7 +40,8 @@ def _load() -> ctypes.CDLL | None:
     # message bytes are passed by address (bytes, bytearray or uint8 array: see _addr)
     ptr = ctypes.c_void_p
     lib.slung_scan_messages.restype = i64
-    lib.slung_scan_messages.argtypes = [ptr, _int64_p, _int64_p, i64, i64, _double_p]
+    lib.slung_scan_messages.argtypes = [ptr, _int64_p, _int64_p, i64, i64, _double_p,
+                                        _int64_p]
     lib.slung_match_strings.restype = i64
     lib.slung_match_strings.argtypes = [ptr, _int64_p, _int64_p, i64, ctypes.c_char_p, i64,
                                         ctypes.c_char_p, _int64_p, i64, _int64_p, _int64_p,
@@ -90,7 +91,7 @@ def scan_messages(data: Any, starts: np.ndarray, ends: np.ndarray, per_message: 
     had exactly per_message numbers, else the first message that did not."""
     address, _keep = _addr(data)
     return _LIB.slung_scan_messages(address, _i(starts), _i(ends), starts.shape[0], per_message,
-                                    _d(out))
+                                    _d(out), None)
 
 
 def match_strings(data: Any, starts: np.ndarray, ends: np.ndarray, key: str,
@@ -122,7 +123,7 @@ def take_chunk(chunk: np.ndarray, index: bytes, plan: np.ndarray, numbers: np.nd
     chunk, located by their Message Index entries in `index`, checked, their numbers scanned
     into `numbers` and their data copied into `gathered`. Returns (positions, status)."""
     plan = np.ascontiguousarray(plan, dtype=np.int64)
-    positions = np.empty(3 * int(plan[:, 1].sum()), np.int64)
+    positions = np.empty(4 * int(plan[:, 1].sum()), np.int64)
     status = np.empty(3 * plan.shape[0], np.int64)
     _LIB.slung_take_chunk(chunk.ctypes.data, chunk.shape[0], index, _i(plan), plan.shape[0],
                           _i(positions), _i(status), _d(numbers), numbers.shape[0],

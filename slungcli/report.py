@@ -26,10 +26,8 @@ criterion-like entry `run.status`, which every verdict contains.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import json
 import math
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -80,6 +78,8 @@ def _valid_names_text() -> str:
 
 
 def _unknown_metric(name: str, source: str) -> CriteriaError:
+    import difflib
+
     close = difflib.get_close_matches(name, [m.name for m in METRICS], n=1, cutoff=0.6)
     hint = f" (did you mean '{close[0]}'?)" if close else ""
     return CriteriaError(f"{source}: unknown metric '{name}'{hint}; valid names: "
@@ -347,37 +347,50 @@ def metrics_table(metrics: Mapping[str, MetricValue], verdict: Verdict | None = 
     """A rich Table: one section per heading, a row per metric with value, unit, limit and
     PASS / FAIL where a limit is set; the run status row first."""
     from rich.table import Table
+    from rich.text import Text
 
     results = {r.name: r for r in verdict.results} if verdict else {}
-    table = Table(title=title, show_lines=False, header_style="bold")
-    table.add_column("Metric", no_wrap=True)
-    table.add_column("Value", justify="right", no_wrap=True)
-    table.add_column("Unit", no_wrap=True)
-    table.add_column("Limit", justify="right", no_wrap=True)
-    table.add_column("Result", no_wrap=True)
+    heads = ("Metric", "Value", "Unit", "Limit", "Result")
+    rows: list[tuple[Text, ...] | None] = []  # None: a section line
 
-    def result_cell(name: str) -> str:
+    def result_cell(name: str) -> Text:
         r = results.get(name)
         if r is None:
-            return ""
-        return "[bold green]PASS[/]" if r.passed else "[bold red]FAIL[/]"
+            return Text("")
+        return Text("PASS", style="bold green") if r.passed else Text("FAIL", style="bold red")
+
+    def heading(text: str) -> None:
+        rows.append((Text(text, style="bold"), Text(""), Text(""), Text(""), Text("")))
 
     status = results.get(STATUS_CRITERION)
     if status is not None:
-        table.add_row("[bold]Run[/]", "", "", "", "")
-        table.add_row(f"  {STATUS_CRITERION}", str(status.value), "", "not diverged",
-                      result_cell(STATUS_CRITERION))
+        heading("Run")
+        rows.append((Text(f"  {STATUS_CRITERION}"), Text(str(status.value)), Text(""),
+                     Text("not diverged"), result_cell(STATUS_CRITERION)))
     names = list(metrics) + [n for n in results if n not in metrics and n != STATUS_CRITERION]
-    for heading, rows in _by_heading(names):
-        if table.row_count:
-            table.add_section()
-        table.add_row(f"[bold]{heading}[/]", "", "", "", "")
-        for name in rows:
+    for head, group in _by_heading(names):
+        if rows:
+            rows.append(None)
+        heading(head)
+        for name in group:
             info = metric_info(name)
             r = results.get(name)
             limit = Limit(name, r.min, r.max).describe() if r else ""
-            table.add_row(f"  {name}", format_value(metrics.get(name)), info.unit if info else "",
-                          limit, result_cell(name))
+            rows.append((Text(f"  {name}"), Text(format_value(metrics.get(name))),
+                         Text(info.unit if info else ""), Text(limit), result_cell(name)))
+    # Each column as wide as its widest cell, given: rich then skips measuring every cell,
+    # a quarter of the time it takes to print the table.
+    cells = [row for row in rows if row is not None]
+    widths = [max([len(h), *(row[k].cell_len for row in cells)]) for k, h in enumerate(heads)]
+    table = Table(title=title, show_lines=False, header_style="bold")
+    for head, width, justify in zip(heads, widths, ("left", "right", "left", "right", "left"),
+                                    strict=True):
+        table.add_column(head, justify=justify, no_wrap=True, width=width)
+    for row in rows:
+        if row is None:
+            table.add_section()
+        else:
+            table.add_row(*row)
     return table
 
 
@@ -450,6 +463,8 @@ def junit_xml(verdict: Verdict, metadata: Mapping[str, str] | None = None,
               suite_name: str | None = None) -> str:
     """JUnit XML: a `testsuites` holding one `testsuite` with one `testcase` per criterion
     (run.status included); a failing criterion has a `failure` element with its message."""
+    import xml.etree.ElementTree as ET
+
     run = run_summary(metadata or {})
     mission = run["mission"] or "run"
     name = suite_name or f"slung analyze {mission}"

@@ -903,27 +903,45 @@ class _ScannedTable(_Table):
             cols = [self.index[path] for path in paths]
         except KeyError:
             raise LogError(f"{self.topic}: a message lacks a number {name} {keys}") from None
-        return self.matrix[:, cols[0]].copy() if not keys else self.matrix[:, cols].copy()
+        # (indexing with a list of columns copies already)
+        return self.matrix[:, cols[0]].copy() if not keys else self.matrix[:, cols]
 
     def string_codes(self, name: str, names: list[str]) -> tuple[np.ndarray, list[str]]:
         from slungcli import kernel
 
-        names = list(names)
-        candidates = [json.dumps(n).encode() for n in names]
-        codes = []
+        # Messages with the same text but for their numbers (the scanner's templates) have the
+        # same strings: look the string up in one of each kind, all of them in one call.
+        picks, texts = [], []
         for seg in self.segments:
-            found = kernel.match_strings(seg.data, seg.starts, seg.ends, name, candidates)
-            if found is None:
-                raise LogError(f"{self.topic}: a message lacks the string field {name}")
-            code, value_start, value_end = found
-            for k in np.flatnonzero(code < 0).tolist():  # not one of names (or escaped otherwise)
-                value = json.loads(seg.data[value_start[k]:value_end[k]])
-                if not isinstance(value, str):
-                    raise LogError(f"{self.topic}: a message's {name} is not a string")
-                if value not in names:
-                    names.append(value)
-                code[k] = names.index(value)
-            codes.append(code)
+            n = seg.starts.size
+            pick = np.arange(n) if seg.templates is None else np.flatnonzero(
+                seg.templates == np.arange(n))
+            picks.append(pick)
+            data = seg.data
+            texts += [data[a:b] for a, b in zip(seg.starts[pick].tolist(),
+                                                seg.ends[pick].tolist(), strict=True)]
+        lengths = np.array([len(t) for t in texts], dtype=np.int64)
+        ends = np.cumsum(lengths)
+        joined = b"".join(texts)
+        names = list(names)
+        found = kernel.match_strings(joined, ends - lengths, ends, name,
+                                     [json.dumps(n).encode() for n in names])
+        if found is None:
+            raise LogError(f"{self.topic}: a message lacks the string field {name}")
+        code, value_start, value_end = found
+        for k in np.flatnonzero(code < 0).tolist():  # not one of names (or escaped otherwise)
+            value = json.loads(joined[value_start[k]:value_end[k]])
+            if not isinstance(value, str):
+                raise LogError(f"{self.topic}: a message's {name} is not a string")
+            if value not in names:
+                names.append(value)
+            code[k] = names.index(value)
+        codes, at = [], 0
+        for seg, pick in zip(self.segments, picks, strict=True):
+            of_message = np.empty(seg.starts.size, np.int64)
+            of_message[pick] = code[at : at + pick.size]
+            codes.append(of_message if seg.templates is None else of_message[seg.templates])
+            at += pick.size
         code = np.concatenate(codes) if codes else np.zeros(0, np.int64)
         return (code if self.order is None else code[self.order]), names
 
@@ -959,7 +977,7 @@ def _table(topic: str, segments: list[_Segment], order: np.ndarray | None) -> _T
     segments = [seg for seg in segments if seg.starts.size]
     if segments and kernel.COMPILED:
         head = segments[0]
-        first = json.loads(head.data[int(head.starts[0]):int(head.ends[0])])
+        first = json.loads(bytes(head.data[int(head.starts[0]):int(head.ends[0])]))
         paths = _numeric_paths(first)
         for seg in segments:
             if seg.numbers is None:
@@ -981,6 +999,8 @@ class _Segment:
         self.data, self.starts, self.ends, self.times = data, starts, ends, times
         # the numbers of each message, one row each, once _scan has found them all alike
         self.numbers: np.ndarray | None = None
+        # for each message, the one with the same text between the numbers (strings included)
+        self.templates: np.ndarray | None = None
 
     def messages(self) -> list[bytes]:
         data = self.data
@@ -1128,15 +1148,17 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
             bad, per_message, length = status[3 * c : 3 * c + 3].tolist()
             if bad >= 0:
                 raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
-            starts, ends, times = positions[at_position : at_position + 3 * n].reshape(3, n)
-            segment = _Segment(gathered[at_gathered : at_gathered + length].tobytes(), starts,
+            starts, ends, times, templates = positions[at_position : at_position + 4 * n
+                                                       ].reshape(4, n)
+            segment = _Segment(gathered[at_gathered : at_gathered + length].copy(), starts,
                                ends, times)
             if per_message >= 0:
                 block = numbers[at_number : at_number + n * per_message]
                 segment.numbers = block.reshape(n, per_message).copy()
+                segment.templates = templates
                 at_number += n * per_message
             out.append((ids[cid], segment))
-            at_position, at_gathered = at_position + 3 * n, at_gathered + length
+            at_position, at_gathered = at_position + 4 * n, at_gathered + length
         return out
 
     segments: dict[str, list[_Segment]] = {t: [] for t in topics}
