@@ -47,10 +47,10 @@ def scenario_log() -> Path:
     return log
 
 
-def time_command(argv: list[str]) -> float:
+def time_command(argv: list[str], env: dict[str, str] | None = None) -> float:
     """Wall time of one run; exit 0 (all criteria pass) and 1 (one fails) are both results."""
     t0 = time.perf_counter()
-    proc = subprocess.run(argv, capture_output=True, text=True, env=dict(os.environ))
+    proc = subprocess.run(argv, capture_output=True, text=True, env=env or dict(os.environ))
     elapsed = time.perf_counter() - t0
     if proc.returncode not in (0, 1):
         raise RuntimeError(f"{' '.join(argv)}: exit {proc.returncode}: {proc.stderr.strip()}")
@@ -62,6 +62,18 @@ def command_figures(log: Path, repeats: int, plot_repeats: int) -> list[Figure]:
     time_command(argv)  # warm-up
     table_s = min(time_command(argv) for _ in range(repeats))
     print(f"  slung analyze LOG: {table_s:.3f} s (best of {repeats} after 1 warm-up)")
+    figures = [Figure(f"analyze, whole command, no plots (best of {repeats})", table_s,
+                      TARGET_TABLE_S)]
+    # A user's machine keeps the bytecode of slung's own modules; this environment may not
+    # (PYTHONDONTWRITEBYTECODE), so show that case too: bytecode kept under bench/build.
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        env_pyc = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env_pyc["PYTHONPYCACHEPREFIX"] = str(BUILD / "pycache")
+        time_command(argv, env_pyc)  # warm-up: writes the .pyc files
+        pyc_s = min(time_command(argv, env_pyc) for _ in range(repeats))
+        print(f"  same, with .pyc files kept (PYTHONDONTWRITEBYTECODE unset): {pyc_s:.3f} s "
+              f"(best of {repeats})")
+        figures.append(Figure(f"  same, .pyc kept (best of {repeats})", pyc_s, TARGET_TABLE_S))
     plots = Path(tempfile.mkdtemp(prefix="plots-", dir=BUILD))
     try:
         argv_plots = [*argv, "--plots", str(plots)]
@@ -72,10 +84,8 @@ def command_figures(log: Path, repeats: int, plot_repeats: int) -> list[Figure]:
         shutil.rmtree(plots, ignore_errors=True)
     print(f"  slung analyze LOG --plots DIR: {plots_s:.3f} s (best of {plot_repeats} after 1 "
           f"warm-up), {n_png} PNG files")
-    return [Figure(f"analyze, whole command, no plots (best of {repeats})", table_s,
-                   TARGET_TABLE_S),
-            Figure(f"analyze --plots, whole command (best of {plot_repeats})", plots_s,
-                   TARGET_PLOTS_S, note=f"{n_png} PNGs")]
+    return [*figures, Figure(f"analyze --plots, whole command (best of {plot_repeats})",
+                             plots_s, TARGET_PLOTS_S, note=f"{n_png} PNGs")]
 
 
 def library_breakdown(log: Path) -> None:
