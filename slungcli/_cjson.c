@@ -262,7 +262,7 @@ int64_t slung_scan_messages(const char *buf, const int64_t *starts, const int64_
 /* The JSON string value of "key" in buf[a:b] (quotes included) in *vs, *ve; 0 if there is none. */
 static int find_string(const char *buf, int64_t a, int64_t b, const char *key, int64_t key_len,
                        int64_t *vs, int64_t *ve) {
-    for (int64_t i = a; i + key_len + 3 <= b; i++) {
+    for (int64_t i = a; i + key_len + 4 <= b; i++) {  /* reads up to i + key_len + 3 */
         if (buf[i] == '"' && memcmp(buf + i + 1, key, (size_t)key_len) == 0
             && buf[i + 1 + key_len] == '"' && buf[i + 2 + key_len] == ':'
             && buf[i + 3 + key_len] == '"') {
@@ -346,8 +346,16 @@ void slung_take_chunk(const uint8_t *chunk, int64_t size, const uint8_t *index,
         int64_t *ends = starts + n, *times = ends + n, *templates = times + n;
         status[3 * c] = status[3 * c + 1] = -1;
         status[3 * c + 2] = 0;
+        uint64_t previous = 0;
         for (int64_t k = 0; k < n; k++) {
             uint64_t at = get_le(entries + 16 * k + 8, 8);
+            /* An entry changed to point at another record of the channel breaks the order:
+             * the index is not covered by the chunk's CRC. */
+            if (k > 0 && at <= previous) {
+                status[3 * c] = -2;
+                return;
+            }
+            previous = at;
             if (at > (uint64_t)size || (uint64_t)size - at < (uint64_t)header) {
                 status[3 * c] = k;
                 return;

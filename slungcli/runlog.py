@@ -1058,9 +1058,12 @@ def _cut_numpy(chunk: np.ndarray, record: bytes, at: int, n: int, channel: int, 
     The `n` Message Index entries at record[at:] must each point at a Message record of
     `channel` inside the chunk."""
     size = chunk.shape[0]
-    starts = np.frombuffer(record, "<u8", 2 * n, at)[1::2].astype(np.int64)
-    if starts.size and (starts.min() < 0 or starts.max() + 31 > size):
+    offsets = np.frombuffer(record, "<u8", 2 * n, at)[1::2]
+    if offsets.size and int(offsets.max()) + 31 > size:
         raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
+    if np.any(offsets[1:] <= offsets[:-1]):
+        raise _IndexOutOfOrderError
+    starts = offsets.astype(np.int64)
     # Record header: opcode, length (u64), channel (u16), sequence (u32), log time (u64).
     fields = chunk[starts[:, None] + np.arange(23)]
     length = fields[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
@@ -1073,6 +1076,11 @@ def _cut_numpy(chunk: np.ndarray, record: bytes, at: int, n: int, channel: int, 
     return _segment_of([chunk[a:b].tobytes() for a, b in zip((starts + 31).tolist(),
                                                              ends.tolist(), strict=True)],
                        log_time.tolist())
+
+
+class _IndexOutOfOrderError(Exception):
+    """A chunk's Message Index entries are not in file order (slung's and mcap's writers write
+    them so): they may have been changed, so the chunks are read record by record instead."""
 
 
 def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
@@ -1146,6 +1154,8 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
         out, at_position, at_number, at_gathered = [], 0, 0, 0
         for c, ((_, n, cid, _), (_, offset)) in enumerate(zip(plan, wanted, strict=True)):
             bad, per_message, length = status[3 * c : 3 * c + 3].tolist()
+            if bad == -2:
+                raise _IndexOutOfOrderError
             if bad >= 0:
                 raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
             starts, ends, times, templates = positions[at_position : at_position + 4 * n
@@ -1162,10 +1172,13 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
         return out
 
     segments: dict[str, list[_Segment]] = {t: [] for t in topics}
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        for pieces in pool.map(cut, chunks):
-            for topic, segment in pieces:
-                segments[topic].append(segment)
+    try:
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            for pieces in pool.map(cut, chunks):
+                for topic, segment in pieces:
+                    segments[topic].append(segment)
+    except _IndexOutOfOrderError:
+        return None
     return segments
 
 

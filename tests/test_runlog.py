@@ -540,6 +540,33 @@ def test_messages_of_another_layout_and_unknown_phases(record: RunRecord, data: 
     assert back.phase_names == (*record.phase_names, "hover \u00b0")
 
 
+def garbled(rng: np.random.Generator, body: bytes) -> bytes:
+    """body cut short, overwritten in one place, replaced by random JSON-like bytes, or kept."""
+    alphabet = np.frombuffer(b'{}[]":,\\-+0123456789.eE tfnul"xyz', dtype=np.uint8)
+    kind = int(rng.integers(4))
+    if kind == 0:
+        return body[: int(rng.integers(len(body) + 1))]
+    if kind == 1 and body:
+        k = int(rng.integers(len(body)))
+        return body[:k] + bytes([int(rng.choice(alphabet))]) + body[k + 1 :]
+    if kind == 2:
+        return rng.choice(alphabet, int(rng.integers(0, 80))).tobytes()
+    return body
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_garbled_messages_are_a_log_error_or_read(data: bytes, seed: int) -> None:
+    """Messages cut short or garbled inside a valid MCAP file (CRCs right): read_run returns or
+    raises a one-line LogError; the compiled scanner never reads outside a message."""
+    rng = np.random.default_rng(seed)
+    broken = _rewritten(data, lambda topic, sequence, body: garbled(rng, body)
+                        if rng.random() < 0.2 else body)
+    try:
+        read_run(io.BytesIO(broken))
+    except LogError as error:
+        assert "\n" not in str(error)
+
+
 def test_fast_path_without_the_compiled_scanner(
     monkeypatch: pytest.MonkeyPatch, record: RunRecord, data: bytes
 ) -> None:
@@ -635,6 +662,30 @@ def test_wrong_message_index_entry(
     struct.pack_into("<Q", broken, at + 15 + 8, offset)
     message = _one_line_log_error(bytes(broken), ["/load"])
     assert "message index" in message and "corrupt" in message
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_message_index_entry_moved_to_another_message(
+    monkeypatch: pytest.MonkeyPatch, record: RunRecord, data: bytes, compiled: bool
+) -> None:
+    """An entry changed to point at another /load record (a valid one: nothing to see in the
+    record itself) is out of file order: the chunks are then read record by record, and the
+    record comes back right."""
+    from slungcli import kernel
+
+    if compiled and not kernel.COMPILED:
+        pytest.skip("the compiled kernel is not built")
+    monkeypatch.setattr(kernel, "COMPILED", compiled)
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    load = next(cid for cid, ch in summary.channels.items() if ch.topic == "/load")
+    at = summary.chunk_indexes[0].message_index_offsets[load]
+    entries = at + 15
+    (third,) = struct.unpack_from("<Q", data, entries + 2 * 16 + 8)
+    broken = bytearray(data)
+    struct.pack_into("<Q", broken, entries + 1 * 16 + 8, third)  # the 2nd entry -> 3rd message
+    back = read_run(io.BytesIO(bytes(broken)))
+    np.testing.assert_allclose(back.load_position_m, record.load_position_m, rtol=TOL, atol=TOL)
+    np.testing.assert_allclose(back.time_s, record.time_s, atol=TOL)
 
 def test_corrupt_summary(data: bytes) -> None:
     reader = make_reader(io.BytesIO(data))
