@@ -27,9 +27,10 @@ reader needs for the record's non-array fields, as exact JSON: `cable_length_m`,
 Chunks of about 1 MiB (uncompressed), each one zstd frame, with the CRC of its records.
 
 The writer builds the file bytes itself (templates + a compiled formatter, bulk chunk assembly)
-because the `mcap` Writer with `json.dumps` takes seconds for a 240 s run. The reader takes the
-summary, metadata and attachments from `mcap.reader.make_reader`, and the messages it needs
-straight out of the chunks by their message indexes (numbers scanned in C). The same RunRecord
+because the `mcap` Writer with `json.dumps` takes seconds for a 240 s run. The reader parses
+the summary, metadata and attachments itself, and takes the messages it needs straight out of
+the chunks by their message indexes (numbers scanned in C); files it cannot read so (no message
+indexes, lz4, ...) are read through `mcap.reader.make_reader`. The same RunRecord
 always gives the same bytes.
 """
 
@@ -44,7 +45,7 @@ import zlib
 from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, NamedTuple
 
 import numpy as np
 import zstandard
@@ -767,10 +768,108 @@ class _Wrapped:
         raise LogError(f"{self.what}: {detail[:300]}") from exc
 
 
-def _open(stream: BinaryIO) -> Any:
-    """Check magic, footer and summary CRC, then open with mcap's reader (chunk CRCs checked)."""
-    from mcap.reader import make_reader
+class _Cursor:
+    """Reads MCAP fields (little-endian integers, u32-prefixed strings and maps) from bytes."""
 
+    def __init__(self, data: bytes, at: int = 0) -> None:
+        self.data, self.at = data, at
+
+    def take(self, n: int) -> bytes:
+        if n < 0 or self.at + n > len(self.data):
+            raise LogError("corrupt MCAP file: a record runs past its end")
+        self.at += n
+        return self.data[self.at - n : self.at]
+
+    def u16(self) -> int:
+        return struct.unpack("<H", self.take(2))[0]
+
+    def u32(self) -> int:
+        return struct.unpack("<I", self.take(4))[0]
+
+    def u64(self) -> int:
+        return struct.unpack("<Q", self.take(8))[0]
+
+    def str(self) -> str:
+        return self.take(self.u32()).decode()
+
+    def str_map(self) -> dict[str, str]:
+        end = self.u32() + self.at
+        out = {}
+        while self.at < end:
+            key = self.str()
+            out[key] = self.str()
+        return out
+
+
+class _ChunkIndex(NamedTuple):
+    chunk_start_offset: int
+    chunk_length: int
+    message_index_offsets: dict[int, int]  # channel id -> offset of its Message Index record
+    message_index_length: int
+    compression: str
+    uncompressed_size: int
+
+
+class _Summary(NamedTuple):
+    """What the reader takes from an MCAP summary section (parsed here: importing mcap's
+    reader and parsing the summary with it cost ~20 ms, 5 % of `slung analyze`)."""
+
+    topics: dict[int, str]  # channel id -> topic
+    chunk_indexes: list[_ChunkIndex]
+    metadata_at: list[int]  # offsets of the Metadata records
+    attachments_at: dict[str, int]  # attachment name -> offset of its record
+
+
+def _records(data: bytes, at: int, end: int):
+    """(opcode, body cursor) of each record in data[at:end]."""
+    cursor = _Cursor(data, at)
+    while cursor.at < end:
+        opcode = cursor.take(1)[0]
+        body = cursor.take(cursor.u64())
+        yield opcode, _Cursor(body)
+
+
+def _parse_summary(data: bytes) -> _Summary:
+    topics, chunk_indexes, metadata_at, attachments_at = {}, [], [], {}
+    for opcode, c in _records(data, 0, len(data)):
+        if opcode == 0x04:  # Channel: id, schema id, topic, ...
+            cid, _ = c.u16(), c.u16()
+            topics[cid] = c.str()
+        elif opcode == 0x08:  # Chunk Index
+            c.take(16)  # message start and end time
+            start, length = c.u64(), c.u64()
+            offsets, end = {}, c.u32() + c.at
+            while c.at < end:
+                cid = c.u16()
+                offsets[cid] = c.u64()
+            index_length, compression = c.u64(), c.str()
+            c.take(8)  # compressed size
+            chunk_indexes.append(_ChunkIndex(start, length, offsets, index_length, compression,
+                                             c.u64()))
+        elif opcode == 0x0D:  # Metadata Index: offset, length, name
+            metadata_at.append(c.u64())
+        elif opcode == 0x0A:  # Attachment Index: offset, length, log and create time, size, name
+            at = c.u64()
+            c.take(32)
+            attachments_at[c.str()] = at
+    return _Summary(topics, chunk_indexes, metadata_at, attachments_at)
+
+
+def _record_at(stream: BinaryIO, at: int, opcode: int) -> _Cursor:
+    """The body of the record of `opcode` at byte `at`."""
+    stream.seek(at)
+    head = stream.read(9)
+    if len(head) != 9 or head[0] != opcode:
+        raise LogError(f"corrupt MCAP file: no record of opcode {opcode:#04x} at byte {at}")
+    (length,) = struct.unpack_from("<Q", head, 1)
+    body = stream.read(length)
+    if len(body) != length:
+        raise LogError(f"corrupt MCAP file: the record at byte {at} runs past the end")
+    return _Cursor(body)
+
+
+def _open(stream: BinaryIO) -> tuple[BinaryIO, _Summary, dict[str, dict[str, str]]]:
+    """Check magic, footer and summary CRC; the summary and every metadata record."""
     if not stream.seekable():
         import io
 
@@ -789,21 +888,35 @@ def _open(stream: BinaryIO) -> Any:
     summary_start, _, summary_crc = struct.unpack("<QQI", tail[9:29])
     if summary_start == 0 or summary_start > size - 8 - footer_len:
         raise LogError("MCAP file has no summary section (not a complete slung log)")
-    if summary_crc:
-        stream.seek(summary_start)
-        covered = stream.read(size - 8 - 4 - summary_start)
-        if zlib.crc32(covered) != summary_crc:
-            raise LogError("corrupt MCAP file: the summary section fails its CRC check")
-    stream.seek(0)
+    stream.seek(summary_start)
+    covered = stream.read(size - 8 - 4 - summary_start)  # summary, footer up to its CRC
+    if summary_crc and zlib.crc32(covered) != summary_crc:
+        raise LogError("corrupt MCAP file: the summary section fails its CRC check")
     with _Wrapped("corrupt MCAP file"):
-        reader = make_reader(stream, validate_crcs=True)
-        summary = reader.get_summary()
-        if summary is None:
-            raise LogError("MCAP file has no summary section (not a complete slung log)")
-        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        summary = _parse_summary(covered[: size - 8 - footer_len - summary_start])
+        metadata = {}
+        for at in summary.metadata_at:
+            record = _record_at(stream, at, 0x0C)  # Metadata: name, map
+            name = record.str()
+            metadata[name] = record.str_map()
     if "slung.run" not in metadata:
         raise LogError("not a slung run log: the MCAP file has no 'slung.run' metadata")
-    return reader, summary, metadata
+    return stream, summary, metadata
+
+
+def _attachment(stream: BinaryIO, summary: _Summary, name: str) -> bytes | None:
+    """The data of attachment `name` (its CRC checked), None if there is none."""
+    if name not in summary.attachments_at:
+        return None
+    record = _record_at(stream, summary.attachments_at[name], 0x09)
+    record.take(16)  # log and create time
+    record.str()  # name
+    record.str()  # media type
+    data = record.take(record.u64())
+    (crc,) = struct.unpack("<I", record.take(4))
+    if crc and zlib.crc32(record.data[: record.at - 4]) != crc:
+        raise LogError(f"corrupt MCAP file: the attachment {name!r} fails its CRC check")
+    return data
 
 
 def read_metadata(stream: BinaryIO) -> dict[str, str]:
@@ -813,12 +926,12 @@ def read_metadata(stream: BinaryIO) -> dict[str, str]:
 
 def read_attachment(stream: BinaryIO, name: str) -> bytes:
     """The bytes of the attachment called `name` ("mission.yaml" or "mission.json")."""
-    reader = _open(stream)[0]
+    stream, summary, _ = _open(stream)
     with _Wrapped("corrupt MCAP file"):
-        for attachment in reader.iter_attachments():
-            if attachment.name == name:
-                return bytes(attachment.data)
-    raise LogError(f"the log has no attachment {name!r}")
+        data = _attachment(stream, summary, name)
+    if data is None:
+        raise LogError(f"the log has no attachment {name!r}")
+    return data
 
 
 def _get(message: dict, topic: str, *keys: str) -> Any:
@@ -1040,8 +1153,12 @@ def _segment_of(datas: list[bytes], times: list[int]) -> _Segment:
     return _Segment(b"".join(datas), ends - lengths, ends, np.array(times, dtype=np.int64))
 
 
-def _read_iter(reader: Any, topics: list[str]) -> dict[str, list[_Segment]]:
+def _read_iter(stream: BinaryIO, topics: list[str]) -> dict[str, list[_Segment]]:
     """Message data and log times per topic through mcap's iter_messages (any MCAP)."""
+    from mcap.reader import make_reader
+
+    stream.seek(0)
+    reader = make_reader(stream, validate_crcs=True)
     raw: dict[str, list[bytes]] = {t: [] for t in topics}
     times: dict[str, list[int]] = {t: [] for t in topics}
     # File order (re-sorted by the caller where needed): mcap's log-time merge of chunks costs
@@ -1083,7 +1200,7 @@ class _IndexOutOfOrderError(Exception):
     them so): they may have been changed, so the chunks are read record by record instead."""
 
 
-def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
+def _read_indexed(stream: BinaryIO, summary: _Summary, topics: list[str]
                   ) -> dict[str, list[_Segment]] | None:
     """Message data and log times per topic, cut out of each chunk by its message indexes.
 
@@ -1095,7 +1212,7 @@ def _read_indexed(stream: BinaryIO, summary: Any, topics: list[str]
     """
     from slungcli import kernel
 
-    ids = {cid: ch.topic for cid, ch in summary.channels.items() if ch.topic in topics}
+    ids = {cid: topic for cid, topic in summary.topics.items() if topic in topics}
     chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
     if not chunks or any(c.compression not in ("zstd", "") or not c.message_index_offsets
                          for c in chunks):
@@ -1190,18 +1307,17 @@ def read_run(stream: BinaryIO, topics: Iterable[str] | None = None) -> RunRecord
     for them only checks they exist. Raises LogError (one line) for a file that is not MCAP, is
     truncated or corrupt, was not written by slung, or lacks an asked-for topic.
     """
-    reader, summary, metadata = _open(stream)
+    stream, summary, metadata = _open(stream)
     wanted = list(dict.fromkeys(READ_TOPICS if topics is None else topics))
     # Anything unexpected in a message (a string where a number belongs, ...) is a LogError too.
     with _Wrapped("not a valid slung run log"):
-        return _rebuild(stream, reader, summary, metadata, wanted)
+        return _rebuild(stream, summary, metadata, wanted)
 
 
-def _rebuild(
-    stream: BinaryIO, reader: Any, summary: Any, metadata: dict, wanted: list[str]
-) -> RunRecord:
+def _rebuild(stream: BinaryIO, summary: _Summary, metadata: dict, wanted: list[str]
+             ) -> RunRecord:
     """read_run after the file checks: decode the wanted topics into a RunRecord."""
-    present = {channel.topic for channel in summary.channels.values()}
+    present = set(summary.topics.values())
     for topic in wanted:
         if topic not in present:
             raise LogError(f"the log has no topic {topic}")
@@ -1212,8 +1328,9 @@ def _rebuild(
     decode = [t for t in wanted if t in READ_TOPICS]
     with _Wrapped("corrupt MCAP file"):
         indexed = _read_indexed(stream, summary, decode) if decode else {}
-        segments = indexed if indexed is not None else _read_iter(reader, decode)
-        attachments = {a.name: bytes(a.data).decode() for a in reader.iter_attachments()}
+        segments = indexed if indexed is not None else _read_iter(stream, decode)
+        attachments = {name: (_attachment(stream, summary, name) or b"").decode()
+                       for name in ("mission.yaml", "mission.json")}
         phase_names = tuple(json.loads(scene.get("phase_names", "[]")))
         path = np.array(json.loads(scene.get("reference_path_m", "[]")), float).reshape(-1, 3)
         points = np.array(json.loads(scene.get("waypoints_m", "[]")), float).reshape(-1, 3)

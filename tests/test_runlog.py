@@ -567,6 +567,36 @@ def test_garbled_messages_are_a_log_error_or_read(data: bytes, seed: int) -> Non
         assert "\n" not in str(error)
 
 
+@pytest.mark.parametrize("source", ["slung", "mcap Writer"])
+def test_summary_metadata_and_attachments_as_mcap_reads_them(data: bytes, source: str) -> None:
+    """The reader's own parse of the summary section, metadata and attachments against mcap's
+    reader, on slung's file and on the same content written by mcap's Writer."""
+    if source == "mcap Writer":
+        data = _rewritten(data, lambda topic, sequence, body: body)
+    stream, summary, metadata = runlog._open(io.BytesIO(data))
+    reader = make_reader(io.BytesIO(data))
+    theirs = reader.get_summary()
+    assert summary.topics == {cid: ch.topic for cid, ch in theirs.channels.items()}
+    assert [(c.chunk_start_offset, c.chunk_length, c.message_index_offsets,
+             c.message_index_length, c.compression, c.uncompressed_size)
+            for c in summary.chunk_indexes] == [
+        (c.chunk_start_offset, c.chunk_length, c.message_index_offsets, c.message_index_length,
+         c.compression, c.uncompressed_size) for c in theirs.chunk_indexes]
+    assert metadata == {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    for attachment in reader.iter_attachments():
+        assert runlog._attachment(stream, summary, attachment.name) == bytes(attachment.data)
+    assert runlog._attachment(stream, summary, "plot.png") is None
+
+
+def test_corrupt_attachment(data: bytes) -> None:
+    k = data.index(b"vehicle: {quad_mass_kg")  # inside mission.yaml
+    broken = bytearray(data)
+    broken[k] ^= 0x01
+    with pytest.raises(LogError, match=r"attachment 'mission\.yaml' fails its CRC"):
+        runlog.read_attachment(io.BytesIO(bytes(broken)), "mission.yaml")
+    assert "mission.yaml" in _one_line_log_error(bytes(broken))
+
+
 def test_fast_path_without_the_compiled_scanner(
     monkeypatch: pytest.MonkeyPatch, record: RunRecord, data: bytes
 ) -> None:
