@@ -10,7 +10,7 @@ setup(
     ext_modules=[
         Extension(
             "slungcli._ckernel",
-            sources=["slungcli/_ckernel.c", "slungcli/_cjson.c"],
+            sources=["slungcli/_ckernel.c", "slungcli/_cjson.c", "slungcli/_ccrc.c"],
             # same IEEE arithmetic as Python: no fused multiply-add, no fast-math
             extra_compile_args=["-O2", "-ffp-contract=off", "-fno-fast-math"],
             optional=True,

@@ -48,6 +48,10 @@ def _load() -> ctypes.CDLL | None:
                                         _int64_p]
     lib.slung_count_numbers.restype = i64
     lib.slung_count_numbers.argtypes = [ptr, i64, i64]
+    lib.slung_crc32_available.restype = ctypes.c_int
+    lib.slung_crc32_available.argtypes = []
+    lib.slung_crc32.restype = ctypes.c_uint32
+    lib.slung_crc32.argtypes = [ptr, ctypes.c_size_t, ctypes.c_uint32]
     lib.slung_take_chunk.restype = None
     lib.slung_take_chunk.argtypes = [ptr, i64, ctypes.c_char_p, _int64_p, i64, _int64_p,
                                      _int64_p, _double_p, i64, ptr, i64]
@@ -62,6 +66,9 @@ def _load() -> ctypes.CDLL | None:
 
 _LIB = _load()
 COMPILED = _LIB is not None
+# the compiled CRC-32 folds with carry-less multiplication (x86-64 with PCLMULQDQ) ~5x faster
+# than zlib's; elsewhere zlib.crc32 is the one to use
+FAST_CRC32 = COMPILED and bool(_LIB.slung_crc32_available())
 
 
 def _d(a: np.ndarray):
@@ -115,6 +122,12 @@ def count_numbers(data: Any, start: int, end: int) -> int:
     """How many numbers data[start:end] holds, as scan_messages counts them."""
     address, _keep = _addr(data)
     return _LIB.slung_count_numbers(address, start, end)
+
+
+def crc32(data: Any, crc: int = 0) -> int:
+    """zlib.crc32(data, crc), compiled (check FAST_CRC32 first)."""
+    address, view = _addr(data)
+    return _LIB.slung_crc32(address, view.shape[0], crc)
 
 
 def take_chunk(chunk: np.ndarray, index: bytes, plan: np.ndarray, numbers: np.ndarray,

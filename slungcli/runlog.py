@@ -483,6 +483,13 @@ def _check(record: RunRecord) -> None:
 # ---------------------------------------------------------------------- MCAP record bytes
 
 
+def _crc32(data: Any, crc: int = 0) -> int:
+    """zlib.crc32, the compiled one where it is faster (the same number either way)."""
+    from slungcli import kernel
+
+    return kernel.crc32(data, crc) if kernel.FAST_CRC32 else zlib.crc32(data, crc)
+
+
 def _str(s: str) -> bytes:
     b = s.encode()
     return struct.pack("<I", len(b)) + b
@@ -610,7 +617,7 @@ class _Kernel:
         )
         data = memoryview(buf)[:used]
         packed = self.local.zstd.compress(data)
-        crc = zlib.crc32(data)
+        crc = _crc32(data)
 
         # Message indexes: the event records sit at (ev_before - i0) * 7 + rank in msg_off.
         ev_at = (self.ev_before[e0:e1] - i0) * len(SAMPLE_TOPICS) + np.arange(n_ev)
@@ -707,7 +714,7 @@ def _encode(record: RunRecord, render: Any) -> bytes:
     # Data End: CRC of everything before it, leading magic included (as the mcap Writer does).
     data_crc = 0
     for p in parts:
-        data_crc = zlib.crc32(p, data_crc)
+        data_crc = _crc32(p, data_crc)
     put(_record(0x0F, struct.pack("<I", data_crc)))
 
     count_map = b"".join(
@@ -1246,7 +1253,7 @@ def _read_indexed(stream: BinaryIO, summary: _Summary, topics: list[str]
             complete = _decompress_into(packed, data)
         else:
             data, complete = np.frombuffer(packed, np.uint8), len(packed) == size
-        if not complete or (crc and zlib.crc32(data) != crc):
+        if not complete or (crc and _crc32(data) != crc):
             raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} fails "
                            "its CRC check")
         plan = []

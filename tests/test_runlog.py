@@ -13,6 +13,7 @@ import re
 import shutil
 import struct
 import subprocess
+import zlib
 from pathlib import Path
 
 import jsonschema
@@ -105,6 +106,21 @@ def messages(data: bytes, topic: str | None = None) -> list[tuple[str, int, int,
         for _, channel, m in reader.iter_messages(topics=topics, log_time_order=False)
     ]
 
+
+
+@pytest.mark.parametrize("start", [0, 0xFFFFFFFF, 0x12345678])
+def test_compiled_crc32_is_zlibs(start: int) -> None:
+    """The reader's and writer's CRC-32 (folded with PCLMULQDQ where there is one) against zlib,
+    on every length up to 300 bytes (the folding's edges are at 64 and each 16) and large ones."""
+    from slungcli import kernel
+
+    if not kernel.COMPILED:
+        pytest.skip("the compiled kernel is not built")
+    rng = np.random.default_rng(11)
+    for n in [*range(301), 4096, 65_537, (1 << 20) + 13]:
+        data = rng.integers(0, 256, n, dtype=np.uint8).tobytes()
+        assert kernel.crc32(data, start) == zlib.crc32(data, start), n
+    assert runlog._crc32(b"123456789") == 0xCBF43926  # the CRC-32 check value
 
 # ------------------------------------------------------------------------------ format
 
