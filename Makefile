@@ -9,6 +9,9 @@ OUT := out
 $(STAMP): pyproject.toml setup.py slungcli/_ckernel.c slungcli/_cjson.c slungcli/_ccrc.c
 	python3 -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	# bytecode for slung's own modules, as pip writes for a normal install (saves ~50 ms per
+	# command where PYTHONDONTWRITEBYTECODE is set; Python recompiles any module edited since)
+	$(BIN)/python -m compileall -q slungcli
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -25,6 +28,7 @@ lint: install
 	$(BIN)/ruff check .
 
 bench: install
+	$(BIN)/python -m compileall -q slungcli
 	$(BIN)/python bench/run.py
 
 clean:
