@@ -473,20 +473,14 @@ def test_generic_reader_path_gives_the_same_record(
     assert fast.events == generic.events and fast.phase_names == generic.phase_names
 
 
-@pytest.mark.parametrize("layout", ["unchunked", "lz4"])
-def test_reads_the_log_rewritten_by_another_writer(
-    record: RunRecord, data: bytes, layout: str
-) -> None:
-    """Same messages, metadata and attachments through mcap's Writer: read_run agrees."""
-    from mcap.writer import CompressionType
-
+def _rewritten(data: bytes, edit=None, **writer_options: object) -> bytes:
+    """The log's messages, metadata and attachments through mcap's Writer (by default zstd
+    chunks with message indexes: read_run's fast path), each message's data passed through
+    edit(topic, sequence, data) if given."""
     reader = make_reader(io.BytesIO(data))
     summary = reader.get_summary()
     out = io.BytesIO()
-    if layout == "unchunked":
-        writer = Writer(out, use_chunking=False)
-    else:
-        writer = Writer(out, compression=CompressionType.LZ4, chunk_size=4096)
+    writer = Writer(out, **{"chunk_size": 4096, **writer_options})
     writer.start()
     ids = {}
     for channel in summary.channels.values():
@@ -494,37 +488,7 @@ def test_reads_the_log_rewritten_by_another_writer(
         sid = writer.register_schema(schema.name, schema.encoding, schema.data)
         ids[channel.id] = writer.register_channel(channel.topic, channel.message_encoding, sid)
     for _, channel, m in reader.iter_messages():
-        writer.add_message(ids[channel.id], m.log_time, m.data, m.publish_time, m.sequence)
-    for meta in reader.iter_metadata():
-        writer.add_metadata(meta.name, meta.metadata)
-    for a in reader.iter_attachments():
-        writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-    writer.finish()
-    back = read_run(io.BytesIO(out.getvalue()))
-    for name in ARRAY_FIELDS:
-        np.testing.assert_allclose(getattr(back, name), getattr(record, name), rtol=TOL,
-                                   atol=TOL, err_msg=name)
-    assert back.events == read_run(io.BytesIO(data)).events
-    assert back.mission_yaml == record.mission_yaml
-
-
-
-def _rewritten(data: bytes, edit) -> bytes:
-    """The log's messages, metadata and attachments through mcap's Writer (zstd chunks with
-    message indexes: read_run's fast path), each message's data passed through edit(topic,
-    sequence, data)."""
-    reader = make_reader(io.BytesIO(data))
-    summary = reader.get_summary()
-    out = io.BytesIO()
-    writer = Writer(out, chunk_size=4096)
-    writer.start()
-    ids = {}
-    for channel in summary.channels.values():
-        schema = summary.schemas[channel.schema_id]
-        sid = writer.register_schema(schema.name, schema.encoding, schema.data)
-        ids[channel.id] = writer.register_channel(channel.topic, channel.message_encoding, sid)
-    for _, channel, m in reader.iter_messages():
-        body = edit(channel.topic, m.sequence, m.data)
+        body = m.data if edit is None else edit(channel.topic, m.sequence, m.data)
         writer.add_message(ids[channel.id], m.log_time, body, m.publish_time, m.sequence)
     for meta in reader.iter_metadata():
         writer.add_metadata(meta.name, meta.metadata)
@@ -532,6 +496,24 @@ def _rewritten(data: bytes, edit) -> bytes:
         writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
     writer.finish()
     return out.getvalue()
+
+
+@pytest.mark.parametrize("layout", ["unchunked", "lz4"])
+def test_reads_the_log_rewritten_by_another_writer(
+    record: RunRecord, data: bytes, layout: str
+) -> None:
+    """Same messages, metadata and attachments through mcap's Writer: read_run agrees."""
+    from mcap.writer import CompressionType
+
+    options = ({"use_chunking": False} if layout == "unchunked"
+               else {"compression": CompressionType.LZ4})
+    back = read_run(io.BytesIO(_rewritten(data, **options)))
+    for name in ARRAY_FIELDS:
+        np.testing.assert_allclose(getattr(back, name), getattr(record, name), rtol=TOL,
+                                   atol=TOL, err_msg=name)
+    assert back.events == read_run(io.BytesIO(data)).events
+    assert back.mission_yaml == record.mission_yaml
+
 
 
 def test_messages_of_another_layout_and_unknown_phases(record: RunRecord, data: bytes) -> None:
