@@ -132,10 +132,13 @@ def metric_info(name: str) -> MetricInfo | None:
     """The registry entry of a metric name (waypoint names included), or None if unknown."""
     if name in _BY_NAME:
         return _BY_NAME[name]
-    match = WAYPOINT_METRIC.match(name)
-    if match is None:
-        return None
-    k, kind = match.group(1), match.group(2)
+    if name in WAYPOINT_METRIC_PATTERNS:  # the pattern itself, as --list-metrics shows it
+        k, kind = "k (one per waypoint: 1, 2, ...)", name.split("<k>_", 1)[1]
+    else:
+        match = WAYPOINT_METRIC.match(name)
+        if match is None:
+            return None
+        k, kind = match.group(1), match.group(2)
     if kind == "arrival_s":
         return MetricInfo(name, "s", "Tracking", f"time the load reached waypoint {k}",
                           f"waypoint {k} was never reached (or the mission has fewer waypoints)")

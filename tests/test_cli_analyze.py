@@ -572,7 +572,10 @@ def test_list_metrics(call_slung) -> None:
         if unit:
             assert fields[1] == unit, by_name[name]
         assert len(fields) >= 3, by_name[name]  # a description follows
-    assert "tracking.waypoint_<k>_arrival_s" in by_name
+    for pattern, unit in (("tracking.waypoint_<k>_arrival_s", "s"),
+                          ("tracking.waypoint_<k>_overshoot_m", "m")):
+        fields = by_name[pattern].split()
+        assert fields[1] == unit and "waypoint k" in by_name[pattern], by_name[pattern]
 
 
 def test_no_log_is_bad_input(call_slung) -> None:
