@@ -1,8 +1,10 @@
-"""The compiled closed-loop kernel (slungcli/_ckernel.c) through ctypes, or the Python fallback.
+"""The compiled extension (slungcli/_ckernel.c, _cjson.c, _ccrc.c) through ctypes.
 
 `rk4_run` has the signature of `simulate.rk4_run`; which implementation runs is decided once:
 the C library when it was built at install time, unless SLUNG_PURE_PYTHON=1. Both give the same
-numbers (tests/test_kernel.py); the C one is ~1000x faster.
+numbers (tests/test_simulate.py); the C one is ~1000x faster. The log's renderer, number
+scanner, chunk cutter and CRC-32 are here too; runlog falls back to Python (json, numpy, zlib)
+when COMPILED is False.
 """
 
 from __future__ import annotations

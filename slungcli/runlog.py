@@ -1212,7 +1212,7 @@ def _read_indexed(stream: BinaryIO, summary: _Summary, topics: list[str]
     """Message data and log times per topic, cut out of each chunk by its message indexes.
 
     The fast path for slung's own logs (zstd or uncompressed chunks, message indexes present):
-    mcap's reader parses every record of a chunk in Python, the 2,400-byte /scene messages
+    mcap's reader parses every record of a chunk in Python, the 4 KB /scene messages
     included, which takes seconds for a 240 s run. Here only the records of the wanted channels
     are touched. Returns None when the file does not have what this needs (then the caller
     uses iter_messages). Chunk CRCs are checked.
@@ -1225,7 +1225,7 @@ def _read_indexed(stream: BinaryIO, summary: _Summary, topics: list[str]
                          for c in chunks):
         return None  # e.g. an unchunked file, lz4, or chunks without message indexes
     # Read the chunk records in file order, then decompress, check and cut them on two threads
-    # (zstandard, zlib and numpy release the GIL): a 240 s log has ~150 chunks.
+    # (zstandard and the compiled calls release the GIL): a 240 s log has ~160 chunks.
     records = {}
     for ci in chunks:
         stream.seek(ci.chunk_start_offset)
@@ -1268,12 +1268,12 @@ def _read_indexed(stream: BinaryIO, summary: _Summary, topics: list[str]
             return [(ids[cid], _cut_numpy(data, record, at, n, cid, offset))
                     for (at, n, cid, _), (_, offset) in zip(plan, wanted, strict=True)]
         # Every channel in one compiled call, on this worker thread while the chunk is in
-        # cache; the numbers scanned (at most one per two bytes) and the data copied into
-        # scratch space of this thread, then out of it.
+        # cache; the numbers scanned and the data copied into scratch space of this thread
+        # (a number and its separator take two bytes or more), then out of it.
         if getattr(local, "gathered", None) is None or local.gathered.shape[0] < size:
             local.gathered = np.empty(size, np.uint8)
-            local.numbers = np.empty(size // 2 + len(plan), np.float64)
-        gathered, numbers = local.gathered, local.numbers[: size // 2 + len(plan)]
+            local.numbers = np.empty(size // 2 + 1, np.float64)
+        gathered, numbers = local.gathered, local.numbers
         positions, status = kernel.take_chunk(data, record, np.array(plan), numbers, gathered)
         out, at_position, at_number, at_gathered = [], 0, 0, 0
         for c, ((_, n, cid, _), (_, offset)) in enumerate(zip(plan, wanted, strict=True)):
