@@ -220,7 +220,8 @@ def sim(
         show_default=False)] = None,
     scenario: ScenarioOpt = None,
     output: Annotated[Path | None, typer.Option(
-        "--output", "-o", help="Log file to write (.mcap). Default: <mission name>.mcap here.",
+        "--output", "-o",
+        help="Log file to write (.mcap). Default: the mission's name + .mcap, here.",
         show_default=False)] = None,
     duration: Annotated[float | None, typer.Option(
         help="Simulated time, s (overrides sim.duration_s).", show_default=False)] = None,
