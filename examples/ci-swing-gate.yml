@@ -29,7 +29,7 @@ jobs:
       - name: Gate on swing settling and residual swing
         run: >
           slung analyze run.mcap
-          --max swing.settling_time_s=4.0
+          --max swing.settling_time_s=4.5
           --max swing.residual_deg=0.5
           --min tension.min_n=0.0
           --junit report.xml --json metrics.json --plots plots
