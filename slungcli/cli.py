@@ -395,8 +395,10 @@ ANALYZE_TOPICS = ("/load", "/cable", "/quad", "/control", "/reference", "/events
 
 
 def _import_table_modules() -> None:
-    import rich.console
-    import rich.table  # noqa: F401
+    import importlib
+
+    for name in ("rich.console", "rich.table", "rich.text"):
+        importlib.import_module(name)
 
 
 def _read_log(path: Path):

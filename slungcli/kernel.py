@@ -68,7 +68,7 @@ def _load() -> ctypes.CDLL | None:
 
 _LIB = _load()
 COMPILED = _LIB is not None
-# the compiled CRC-32 folds with carry-less multiplication (x86-64 with PCLMULQDQ) ~5x faster
+# the compiled CRC-32 folds with carry-less multiplication (x86-64 with PCLMULQDQ) ~3x faster
 # than zlib's; elsewhere zlib.crc32 is the one to use
 FAST_CRC32 = COMPILED and bool(_LIB.slung_crc32_available())
 
@@ -137,6 +137,8 @@ def take_chunk(chunk: np.ndarray, index: bytes, plan: np.ndarray, numbers: np.nd
     """slung_take_chunk (see _cjson.c): the messages of several channels of one decompressed
     chunk, located by their Message Index entries in `index`, checked, their numbers scanned
     into `numbers` and their data copied into `gathered`. Returns (positions, status)."""
+    for buffer in (chunk, gathered):
+        assert buffer.dtype == np.uint8 and buffer.flags.c_contiguous
     plan = np.ascontiguousarray(plan, dtype=np.int64)
     positions = np.empty(4 * int(plan[:, 1].sum()), np.int64)
     status = np.empty(3 * plan.shape[0], np.int64)
