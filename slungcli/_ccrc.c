@@ -1,11 +1,11 @@
 /*
  * CRC-32 of zlib and MCAP (reflected polynomial 0xEDB88320), by carry-less multiplication
  * (PCLMULQDQ) where the CPU has it: 10 GB/s against zlib.crc32's 3.4 GB/s here, which made the
- * CRC a third of the time `slung analyze` spends reading a log. Folding method and constants from V. Gopal, E.
- * Ozturk et al., "Fast CRC Computation for Generic Polynomials Using PCLMULQDQ Instruction",
- * Intel, 2009 (as in the Linux kernel's crc32-pclmul and Chromium's zlib). Part of the
- * _ckernel extension; the reader uses zlib.crc32 where slung_crc32_available() is 0, and the
- * tests check both against each other.
+ * CRC a third of the time `slung analyze` spends reading a log. Folding method and constants
+ * from V. Gopal, E. Ozturk et al., "Fast CRC Computation for Generic Polynomials Using PCLMULQDQ
+ * Instruction", Intel, 2009 (as in the Linux kernel's crc32-pclmul and Chromium's zlib). Part
+ * of the _ckernel extension; the reader uses zlib.crc32 where slung_crc32_available() is 0,
+ * and the tests check both against each other.
  */
 #include <stddef.h>
 #include <stdint.h>
