@@ -231,15 +231,60 @@ static int match_template(const char *text, int64_t ta, int64_t tb, const int64_
     return tb - prev == b - p && memcmp(text + p, text + prev, (size_t)(b - p)) == 0;
 }
 
+/* Where the JSON string that opens at text[i] (a quote) ends: just past its closing quote. */
+static int64_t string_end(const char *text, int64_t i, int64_t b) {
+    i++;
+    while (i < b && text[i] != '"') i += text[i] == '\\' ? 2 : 1;
+    return i + 1;
+}
+
+/* Whether messages a[as:ae] and b[bs:be] have the same layout: the same text but for their
+ * numbers and string values, keys (strings followed by ':') included. */
+static int same_layout(const char *a, int64_t as, int64_t ae, const char *b, int64_t bs,
+                       int64_t be) {
+    int64_t i = as, j = bs;
+    while (i < ae && j < be) {
+        char c = a[i], d = b[j];
+        int number_c = c == '-' || (c >= '0' && c <= '9');
+        int number_d = d == '-' || (d >= '0' && d <= '9');
+        if (number_c && number_d) {
+            while (i < ae && is_number_char(a[i])) i++;
+            while (j < be && is_number_char(b[j])) j++;
+        } else if (c == '"' && d == '"') {
+            int64_t i2 = string_end(a, i, ae), j2 = string_end(b, j, be);
+            int key_c = i2 < ae && a[i2] == ':', key_d = j2 < be && b[j2] == ':';
+            if (key_c != key_d || i2 > ae || j2 > be) return 0;
+            if (key_c && (i2 - i != j2 - j || memcmp(a + i, b + j, (size_t)(i2 - i)) != 0)) {
+                return 0;
+            }
+            i = i2;
+            j = j2;
+        } else if (c == d && !number_c && !number_d) {
+            i++;
+            j++;
+        } else {
+            return 0;
+        }
+    }
+    return i == ae && j == be;
+}
+
+/* slung_same_layout: same_layout of a message in one buffer and one in another. */
+int slung_same_layout(const char *a, int64_t as, int64_t ae, const char *b, int64_t bs,
+                      int64_t be) {
+    return same_layout(a, as, ae, b, bs, be);
+}
+
 #define TEMPLATE_MAX_NUMBERS 64
 
 /*
  * The numbers of n messages buf[starts[k]:ends[k]], per_msg each, into out (n x per_msg).
- * Returns -1 when every message had exactly per_msg numbers, else the first message that did
- * not (the caller then decodes the messages one by one). A message is first matched against
- * the last one scanned in full (its template); only where that fails is it scanned. If
- * template_of is not NULL it gets, for each message, the message whose text it has between
- * its numbers (itself where it was scanned): the same strings, so those need finding once.
+ * Returns -1 when every message had exactly per_msg numbers and the layout of the first (see
+ * same_layout), else the first message that did not (the caller then decodes the messages one
+ * by one). A message is first matched against the last one scanned in full (its template);
+ * only where that fails is it scanned and its layout compared. If template_of is not NULL it
+ * gets, for each message, the message whose text it has between its numbers (itself where it
+ * was scanned): the same strings, so those need finding once.
  */
 int64_t slung_scan_messages(const char *buf, const int64_t *starts, const int64_t *ends,
                             int64_t n, int64_t per_msg, double *out, int64_t *template_of) {
@@ -252,6 +297,7 @@ int64_t slung_scan_messages(const char *buf, const int64_t *starts, const int64_
                                             per_msg, starts[k], ends[k], row)) {
             if (scan_span(buf, starts[k], ends[k], row, per_msg, use_template ? where : NULL)
                 != per_msg) return k;
+            if (k > 0 && !same_layout(buf, starts[0], ends[0], buf, starts[k], ends[k])) return k;
             template = use_template ? k : -1;
         }
         if (template_of) template_of[k] = template < 0 ? k : template;

@@ -48,6 +48,8 @@ def _load() -> ctypes.CDLL | None:
     lib.slung_match_strings.argtypes = [ptr, _int64_p, _int64_p, i64, ctypes.c_char_p, i64,
                                         ctypes.c_char_p, _int64_p, i64, _int64_p, _int64_p,
                                         _int64_p]
+    lib.slung_same_layout.restype = ctypes.c_int
+    lib.slung_same_layout.argtypes = [ptr, i64, i64, ptr, i64, i64]
     lib.slung_count_numbers.restype = i64
     lib.slung_count_numbers.argtypes = [ptr, i64, i64]
     lib.slung_crc32_available.restype = ctypes.c_int
@@ -118,6 +120,14 @@ def match_strings(data: Any, starts: np.ndarray, ends: np.ndarray, key: str,
                                    b"".join(candidates), _i(cand_off), len(candidates), _i(code),
                                    _i(value_start), _i(value_end))
     return (code, value_start, value_end) if bad < 0 else None
+
+
+def same_layout(a: Any, a_start: int, a_end: int, b: Any, b_start: int, b_end: int) -> bool:
+    """Whether messages a[a_start:a_end] and b[b_start:b_end] have the same text but for their
+    numbers and string values (the same keys in the same order)."""
+    address_a, _keep_a = _addr(a)
+    address_b, _keep_b = _addr(b)
+    return bool(_LIB.slung_same_layout(address_a, a_start, a_end, address_b, b_start, b_end))
 
 
 def count_numbers(data: Any, start: int, end: int) -> int:

@@ -1000,7 +1000,8 @@ class _Table:
 
 
 class _ScannedTable(_Table):
-    """A topic whose messages all have the layout of the first one (as slung writes them).
+    """A topic whose messages all have the layout of the first one (as slung writes them): the
+    same keys in the same order, only numbers and string values differ.
 
     The numbers of all messages are scanned by the compiled scanner straight out of the
     decompressed chunks and laid out as a matrix, one column per numeric field in the order the
@@ -1091,18 +1092,24 @@ def _numeric_paths(message: dict, prefix: tuple = ()) -> list[tuple]:
 
 def _table(topic: str, segments: list[_Segment], order: np.ndarray | None) -> _Table:
     """Decode one topic's messages: from the scanned numbers when the compiled scanner is there
-    and every message has the first one's layout, json.loads otherwise."""
+    and every message has the first one's layout (keys and their order; numbers and string
+    values may differ), json.loads otherwise."""
     from slungcli import kernel
 
     segments = [seg for seg in segments if seg.starts.size]
     if segments and kernel.COMPILED:
         head = segments[0]
-        first = json.loads(bytes(head.data[int(head.starts[0]):int(head.ends[0])]))
+        h0, h1 = int(head.starts[0]), int(head.ends[0])
+        first = json.loads(bytes(head.data[h0:h1]))
         paths = _numeric_paths(first)
         for seg in segments:
             if seg.numbers is None:
                 _scan(seg)
+        # each segment's messages have its first one's layout (the scanner checked): that must
+        # be the topic's first message's, for the columns to be named by its paths
         if paths and all(seg.numbers is not None and seg.numbers.shape[1] == len(paths)
+                         and kernel.same_layout(seg.data, int(seg.starts[0]), int(seg.ends[0]),
+                                                head.data, h0, h1)
                          for seg in segments):
             matrix = np.concatenate([seg.numbers for seg in segments])
             if order is not None:

@@ -595,6 +595,25 @@ def test_corrupt_attachment(data: bytes) -> None:
     assert "mission.yaml" in _one_line_log_error(bytes(broken))
 
 
+@pytest.mark.parametrize("which", ["one message", "from message 20 on"])
+def test_messages_with_their_keys_in_another_order(
+    record: RunRecord, data: bytes, which: str
+) -> None:
+    """As many numbers as the first message but velocity before position (JSON objects have no
+    order): read by their keys, never by the first message's column order."""
+    def reordered(topic: str, sequence: int, body: bytes) -> bytes:
+        if topic != "/load" or not (sequence == 7 if which == "one message" else sequence >= 20):
+            return body
+        message = json.loads(body)
+        order = ["timestamp", "velocity", "position", "position_error"]
+        return json.dumps({key: message[key] for key in order}, separators=(",", ":")).encode()
+
+    back = read_run(io.BytesIO(_rewritten(data, reordered)))
+    np.testing.assert_allclose(back.load_position_m, record.load_position_m, rtol=TOL, atol=TOL)
+    np.testing.assert_allclose(back.load_velocity_mps, record.load_velocity_mps, rtol=TOL,
+                               atol=TOL)
+
+
 def test_fast_path_without_the_compiled_scanner(
     monkeypatch: pytest.MonkeyPatch, record: RunRecord, data: bytes
 ) -> None:
