@@ -27,7 +27,7 @@ setup(
     ext_modules=[
         Extension(
             "slungcli._ckernel",
-            sources=["slungcli/sim/_ckernel.c", "slungcli/log/_cjson.c", "slungcli/log/_ccrc.c"],
+            sources=["slungcli/sim/_ckernel.c"],
             depends=["slungcli/slung_api.h", "slungcli/sim/_crotors.h",
                      "slungcli/sim/_cwind.h", "slungcli/sim/_cflight.h"],
             optional=True,

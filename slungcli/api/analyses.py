@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -129,14 +128,13 @@ def analyze(run_or_path: Run | PathLike, criteria: Mapping[str, Any] | None = No
     --residual-window, --swing-threshold and --tolerance.
 
     A path is read as `slung analyze` reads it (LogError, with its message, for a bad log). A
-    simulated `Run` is analysed with the values its log holds (10 significant digits), so that
-    the answers are those of `slung analyze` on the file `run.write` writes.
+    simulated `Run` gives the answers of `slung analyze` on the file `run.write` writes, to the
+    last bit: the log holds every number as computed.
     """
     import math
 
     from slungcli.analysis.criteria import parse_criteria
     from slungcli.analysis.window import window_record
-    from slungcli.log.reader import read_run
 
     layers = [parse_criteria(criteria, "criteria")] if criteria is not None else []
     from_s, to_s = _window(window)
@@ -149,8 +147,7 @@ def analyze(run_or_path: Run | PathLike, criteria: Mapping[str, Any] | None = No
     if isinstance(run_or_path, Run):
         run = run_or_path
         source = run.source or f"run of {run.metadata.get('mission_name', 'a mission')}"
-        record = (run.record if run.source is not None else
-                  read_run(io.BytesIO(run.log_bytes()), topics=ANALYZE_TOPICS))
+        record = run.record
     else:
         source = str(run_or_path)
         record = read_record(run_or_path, ANALYZE_TOPICS)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import os
 from collections.abc import Callable, Sequence
@@ -68,39 +67,18 @@ def _stored_mission(record: RunRecord, source: str) -> Mission:
 class Run:
     """One closed-loop run: the samples, events, warnings and status (`slung sim`'s log).
 
-    Made by `simulate` (in memory, every number as computed) or `read_log` (the numbers as the
-    log stores them: 10 significant digits). Every array has one row per logged sample, at the
-    mission's log rate (sim.log_rate_hz); vectors are (n, 3) in the inertial frame (z up), SI
-    units:
-
-    ====================== ======== ===================================================
-    t                      s        sample times (t[0] = 0)
-    load_position          m        load position (n, 3)
-    load_velocity          m/s      load velocity (n, 3)
-    load_position_error    m        load position minus the reference (n, 3)
-    cable_direction                 unit vector r from the quadrotor to the load (n, 3)
-    cable_angular_velocity rad/s    cable angular velocity w, perpendicular to r (n, 3)
-    swing_angle_deg        deg      angle between r and straight down (n,)
-    tension_n              N        cable tension, positive when taut (n,)
-    quad_position          m        quadrotor position (n, 3)
-    quad_velocity          m/s      quadrotor velocity (n, 3)
-    attitude                        quaternion body -> inertial, scalar first (n, 4)
-    body_rate              rad/s    body angular rate (n, 3)
-    tilt_deg               deg      angle between body z and inertial z (n,)
-    force_n                N        commanded force f^n (n, 3)
-    saturated_force_n      N        saturated force, eq. (14) (n, 3)
-    thrust_n               N        thrust (n,)
-    torque_nm              N m      torque (n, 3)
-    reference_position     m        load reference position (n, 3)
-    reference_velocity     m/s      load reference velocity (n, 3)
-    reference_acceleration m/s^2    load reference acceleration (n, 3)
-    phase                           the reference phase of each sample ("tracking", ...)
-    ====================== ======== ===================================================
-
-    Also: `events` (tuple of `Event`: time_s, level, message, name), `warnings` (what
-    `slung sim` prints), `status` ("ok", "diverged" or "crashed"), `metadata` (the log's `slung.run`
-    record), `mission` (the mission flown), `record` (the underlying `RunRecord`, with the
-    per-step extremes), `write(path)`, `to_pandas()`.
+    Made by `simulate` (in memory) or `read_log` (from a log): the same numbers either way, bit
+    for bit, since the log holds every float64 as computed. The samples are one attribute per
+    field of the log's field table (`slung export --fields` lists them with units), named as
+    the `RunRecord`'s: `load_position_m`, `tension_n`, `quad_orientation` (scalar first
+    [w, x, y, z], body to inertial), ...; one row per logged sample at the mission's log rate
+    (sim.log_rate_hz), vectors (n, 3) in the inertial frame (z up), SI units; the real-flight
+    fields (motors, wind, measured, hybrid cable) are empty arrays when the run does not have
+    the feature. Also `t` (sample times, s), `phase` (the reference's phase per sample),
+    `events` (tuple of `Event`: time_s, level, message, name), `warnings` (what `slung sim`
+    prints), `status` ("ok", "diverged" or "crashed"), `metadata` (the log's `slung.run`
+    record), `mission` (the mission flown), `record` (the underlying `RunRecord`),
+    `write(path)`, `to_pandas()`.
     """
 
     def __init__(self, record: RunRecord, mission: Mission | None = None,
@@ -116,6 +94,19 @@ class Run:
         where = f", from {self._source}" if self._source else ""
         return (f"<slung.Run {name!r}: {self._record.n_samples} samples, "
                 f"{self.simulated_s:g} s, {self.status}{where}>")
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        from slungcli.log.fields import BY_ATTR
+
+        if name.startswith("_") or name not in BY_ATTR:
+            raise AttributeError(f"'Run' has no attribute {name!r} (its samples: "
+                                 "`slung export --fields`)")
+        return getattr(self._record, name)
+
+    def __dir__(self) -> list[str]:
+        from slungcli.log.fields import BY_ATTR
+
+        return sorted({*super().__dir__(), *BY_ATTR})
 
     # -- what the run is -------------------------------------------------------------------
 
@@ -182,101 +173,6 @@ class Run:
         return self._record.time_s
 
     @property
-    def load_position(self) -> np.ndarray:
-        """Load position, m, (n, 3)."""
-        return self._record.load_position_m
-
-    @property
-    def load_velocity(self) -> np.ndarray:
-        """Load velocity, m/s, (n, 3)."""
-        return self._record.load_velocity_mps
-
-    @property
-    def load_position_error(self) -> np.ndarray:
-        """Load position minus the reference, m, (n, 3)."""
-        return self._record.load_position_error_m
-
-    @property
-    def cable_direction(self) -> np.ndarray:
-        """Unit vector r from the quadrotor to the load, (n, 3)."""
-        return self._record.cable_direction
-
-    @property
-    def cable_angular_velocity(self) -> np.ndarray:
-        """Cable angular velocity w (perpendicular to r), rad/s, (n, 3)."""
-        return self._record.cable_angular_velocity_radps
-
-    @property
-    def swing_angle_deg(self) -> np.ndarray:
-        """Angle between the cable and straight down, deg, (n,)."""
-        return self._record.swing_angle_deg
-
-    @property
-    def tension_n(self) -> np.ndarray:
-        """Cable tension, N, positive when taut, (n,)."""
-        return self._record.tension_n
-
-    @property
-    def quad_position(self) -> np.ndarray:
-        """Quadrotor position, m, (n, 3)."""
-        return self._record.quad_position_m
-
-    @property
-    def quad_velocity(self) -> np.ndarray:
-        """Quadrotor velocity, m/s, (n, 3)."""
-        return self._record.quad_velocity_mps
-
-    @property
-    def attitude(self) -> np.ndarray:
-        """Attitude quaternion body -> inertial, scalar first [q0, q1, q2, q3], (n, 4)."""
-        return self._record.quad_orientation
-
-    @property
-    def body_rate(self) -> np.ndarray:
-        """Body angular rate, rad/s, (n, 3)."""
-        return self._record.body_rate_radps
-
-    @property
-    def tilt_deg(self) -> np.ndarray:
-        """Tilt: angle between body z and inertial z, deg, (n,)."""
-        return self._record.tilt_deg
-
-    @property
-    def force_n(self) -> np.ndarray:
-        """Commanded force f^n, N, (n, 3)."""
-        return self._record.force_n
-
-    @property
-    def saturated_force_n(self) -> np.ndarray:
-        """Saturated force (eq. (14), corrected), N, (n, 3)."""
-        return self._record.saturated_force_n
-
-    @property
-    def thrust_n(self) -> np.ndarray:
-        """Thrust, N, (n,)."""
-        return self._record.thrust_n
-
-    @property
-    def torque_nm(self) -> np.ndarray:
-        """Torque, N m, (n, 3)."""
-        return self._record.torque_nm
-
-    @property
-    def reference_position(self) -> np.ndarray:
-        """Load reference position, m, (n, 3)."""
-        return self._record.reference_position_m
-
-    @property
-    def reference_velocity(self) -> np.ndarray:
-        """Load reference velocity, m/s, (n, 3)."""
-        return self._record.reference_velocity_mps
-
-    @property
-    def reference_acceleration(self) -> np.ndarray:
-        """Load reference acceleration, m/s^2, (n, 3)."""
-        return self._record.reference_acceleration_mps2
-
-    @property
     def phase(self) -> tuple[str, ...]:
         """The reference phase of each sample ("tracking", "hover", "waypoint 2", ...)."""
         names = self._record.phase_names
@@ -286,7 +182,8 @@ class Run:
 
     def log_bytes(self) -> bytes:
         """The MCAP log of this run: for a simulated run the bytes `slung sim` writes for its
-        mission; for a run read from a log, the log written anew from the values read."""
+        mission; for a run read from a log, the log written anew from its values (the same
+        numbers: the log holds them exactly)."""
         if self._log_bytes is None:
             from slungcli.log.writer import encode_run
 
@@ -308,17 +205,15 @@ class Run:
     def to_pandas(self) -> pandas.DataFrame:
         """The samples as a pandas DataFrame, one row per sample, columns named as in the log
         and in `slung export` (`time_s`, `load.position.x`, `cable.tension_n`,
-        `reference.phase`, ...), with the log's values. Raises ImportError naming
-        ``pip install "slungcli[pandas]"`` when pandas is not installed."""
+        `reference.phase`, ...). Raises ImportError naming ``pip install "slungcli[pandas]"``
+        when pandas is not installed."""
         from slungcli.log import export, export_formats
 
         try:
             import pandas  # noqa: F401  (checked before the columns are made)
         except ImportError:
             raise ImportError(export_formats.PANDAS_MISSING) from None
-        columns = (export.record_columns(self._record) if self._log_bytes is None
-                   else export.export_columns(io.BytesIO(self._log_bytes)))
-        return export_formats.to_pandas(columns)
+        return export_formats.to_pandas(export.record_columns(self._record))
 
 
 def simulate(mission: Mission, progress: Callable[[float], None] | None = None) -> Run:
@@ -335,9 +230,11 @@ def simulate(mission: Mission, progress: Callable[[float], None] | None = None) 
     return Run(result.record, mission=mission, result=result)
 
 
-def read_record(path: PathLike, topics: Sequence[str] | None = None) -> RunRecord:
+def read_record(path: PathLike, topics: Sequence[str] | None = None,
+                notes: list[str] | None = None) -> RunRecord:
     """The RunRecord of the log at `path` (`topics`: those to read, default all that the record
-    holds). Raises LogError with the line `slung analyze` prints for that file."""
+    holds; `notes`: gets a line for a log read through a slow path). Raises LogError with the
+    line `slung analyze` prints for that file."""
     from slungcli.log.reader import read_run
     from slungcli.log.schemas import LogError
 
@@ -350,7 +247,7 @@ def read_record(path: PathLike, topics: Sequence[str] | None = None) -> RunRecor
         if path.stat().st_size == 0:
             raise LogError(f"{path}: empty file, not an MCAP file")
         with path.open("rb") as handle:
-            return read_run(handle, topics=topics)
+            return read_run(handle, topics=topics, notes=notes)
     except LogError as exc:
         if str(exc).startswith(f"{path}: "):
             raise

@@ -21,10 +21,14 @@ def _read_log(path: Path):
     from slungcli.api.runs import ANALYZE_TOPICS, read_record
     from slungcli.log.schemas import LogError
 
+    notes: list[str] = []
     try:
-        return read_record(path, ANALYZE_TOPICS)
+        record = read_record(path, ANALYZE_TOPICS, notes)
     except LogError as exc:
         fail(str(exc))
+    for note in notes:
+        stderr(f"note: {path}: {note}")
+    return record
 
 
 @app.command(short_help="Metrics of a run (swing, tension, thrust, tracking); pass/fail.")

@@ -16,26 +16,37 @@ from slungcli.cli.common import app, check_folder, fail, stderr, write_atomic
 
 @app.command()
 def export(
-    log: Annotated[Path, typer.Argument(help="Log written by `slung sim` (.mcap).",
-                                        show_default=False)],
+    log: Annotated[Path | None, typer.Argument(help="Log written by `slung sim` (.mcap).",
+                                               show_default=False)] = None,
     output: Annotated[Path | None, typer.Option(
         "--output", "-o", help="Table to write: .csv, or .parquet (needs pyarrow). Default: "
         "the log's name + .csv, here.", show_default=False)] = None,
-    topics: Annotated[str | None, typer.Option(
-        help="Comma-separated topics to export, e.g. /load,/cable (default: every sample "
-        "topic; not /scene, /tf or /events).", show_default=False)] = None,
+    parts: Annotated[str | None, typer.Option(
+        "--parts", help="Comma-separated parts of /sample to export, e.g. load,cable (default: "
+        "all the run has: load, cable, quad, control, reference, motors, wind, measured).",
+        show_default=False)] = None,
+    fields: Annotated[bool, typer.Option(
+        "--fields", help="Print the table of logged fields (name, unit, kind, feature, "
+        "description) and exit.")] = False,
 ) -> None:
     """Write a log's samples as a table: one row per sample time, one column per field.
 
-    Columns: `time_s`, then the topic and field path, e.g. `load.position.x`,
-    `cable.tension_n`, `reference.phase`. Numbers are written exactly (they read back as the
-    same float64). Exit 2 for bad input.
+    Columns: `time_s`, then each field's message path under /sample, e.g. `load.position.x`,
+    `quad.orientation.w`, `cable.tension_n`, `reference.phase` (`--fields` lists them).
+    Numbers are the log's float64, written exactly (they read back as the same bits). Exit 2
+    for bad input.
     """
+    from slungcli.log import export as exporting
+
+    if fields:
+        typer.echo(exporting.markdown_field_table(), nl=False)
+        return
+    if log is None:
+        fail("give the log to export (or --fields for the table of fields)")
     output = output if output is not None else Path(log.stem + ".csv")
     kind = output.suffix.lower()
     if kind not in (".csv", ".parquet"):
         fail(f"{output}: the output must end in .csv or .parquet")
-    from slungcli.log import export as exporting
     from slungcli.log import export_formats as formats
     from slungcli.log.schemas import LogError
 
@@ -52,17 +63,19 @@ def export(
         fail(f"{output}: is the log itself; choose another output")
     check_folder(output)
     wanted = None
-    if topics is not None:
-        wanted = [t.strip() for t in topics.split(",") if t.strip()]
+    if parts is not None:
+        wanted = [t.strip() for t in parts.split(",") if t.strip()]
         if not wanted:
-            fail("--topics: give one or more topics, e.g. /load,/cable")
-        wanted = [t if t.startswith("/") else "/" + t for t in wanted]
+            fail("--parts: give one or more parts of /sample, e.g. load,cable")
+    notes: list[str] = []
     try:
-        columns = exporting.export_columns(log, wanted)
+        columns = exporting.export_columns(log, wanted, notes)
     except LogError as exc:
         fail(f"{log}: {exc}")
     except OSError as exc:
         fail(f"{log}: cannot read: {exc.strerror}")
+    for note in notes:
+        stderr(f"note: {log}: {note}")
     if kind == ".parquet":
         data = formats.to_parquet_bytes(columns)
     else:

@@ -17,8 +17,8 @@ from slungcli.cli.common import app, check_folder, fail, stderr, write_atomic
 @app.command()
 def layout(
     log: Annotated[Path | None, typer.Argument(
-        help="A log (.mcap) to fit the layout to: only the topics and fields it has. "
-        "Default: the topics `slung sim` writes.", show_default=False,
+        help="A log (.mcap) to fit the layout to: only the fields it has (rotor speeds, wind). "
+        "Default: the fields every run has.", show_default=False,
         metavar="LOG.mcap")] = None,
     output: Annotated[str, typer.Option(
         "--output", "-o", help="Layout file to write (.json), or - for stdout.",
@@ -39,23 +39,20 @@ def layout(
         check_folder(out)
     from slungcli.log import layout as viewer_layout
 
-    fields = None
+    features: tuple[str, ...] = ()
     if log is not None:
-        from slungcli.log.reader_summary import read_metadata
         from slungcli.log.schemas import LogError
 
         if not log.is_file():
             fail(f"{log}: no such file" if not log.exists() else f"{log}: not a log file")
         try:
             with log.open("rb") as handle:
-                read_metadata(handle)  # a slung log, complete, with its summary
-                handle.seek(0)
-                fields = viewer_layout.log_fields(handle)
+                features = viewer_layout.log_features(handle)
         except LogError as exc:
             fail(f"{log}: {exc}")
         except OSError as exc:
             fail(f"{log}: cannot read: {exc.strerror}")
-    text = viewer_layout.layout_json(viewer_layout.build_layout(fields=fields))
+    text = viewer_layout.layout_json(viewer_layout.build_layout(features))
     if out is None:
         sys.stdout.write(text)
         return

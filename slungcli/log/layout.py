@@ -12,9 +12,10 @@ tension (with a 0 N line: below it the taut-cable model does not hold), the load
 (x, y, z), the thrust and the body rates (and, in the layout of a log that has them, the rotor
 speeds on /motors and the wind at the quadrotor on /wind); and the Log panel on `/events`.
 
-Message paths are plain fields (`/cable.swing_angle_deg`, `/load.position_error.x`): Lichtblick
-does not read every path function that newer Foxglove versions accept. The fields are those that
-`slung sim` logs; tests/test_layout.py resolves every path in a real log.
+Message paths are plain fields of `/sample` (`/sample.cable.swing_angle_deg`,
+`/sample.load.position_error.x`): Lichtblick does not read every path function that newer
+Foxglove versions accept. Each is a column of the field table (`fields.py`), so a path names a
+field the log has; tests/test_layout.py resolves every path in real logs.
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ LAYOUT_FILE_NAME = "slung-layout.json"
 FOLLOW_FRAME = "quad"  # the child frame of the quadrotor's transform on /tf
 WORLD_FRAME = "world"
 TF_TOPIC = "/tf"
-SCENE_TOPIC = "/scene"  # per-sample scene; static geometry may sit on /scene/static
+SCENE_TOPIC = "/scene"  # the cable at the display rate; static geometry on /scene/static
+SAMPLE_TOPIC = "/sample"
 EVENTS_TOPIC = "/events"
 
 # The key each app reads a user-set panel title from (Lichtblick renamed Foxglove's); a panel
@@ -45,20 +47,19 @@ GRID_DIVISIONS = 20  # 1 m squares
 
 @dataclass(frozen=True)
 class Series:
-    """One line of a plot: a message path, its legend label, and whether the log must be known
-    to carry it (the per-step extremes of log format 2 are in newer logs only)."""
+    """One line of a plot: a message path (a column of the field table under /sample) and its
+    legend label."""
 
     path: str
     label: str
-    optional: bool = False
 
     @property
     def topic(self) -> str:
         return self.path.split(".", 1)[0]
 
     @property
-    def field(self) -> str:
-        """The dotted field inside the message ("position_error.x")."""
+    def column(self) -> str:
+        """The export column the path names ("load.position_error.x")."""
         return self.path.split(".", 1)[1]
 
 
@@ -72,32 +73,36 @@ class PlotSpec:
     min_y: float | None = None
 
 
-def _xyz(topic_field: str, what: str) -> tuple[Series, ...]:
-    return tuple(Series(f"{topic_field}.{axis}", f"{what} {axis}") for axis in "xyz")
+def _xyz(name: str, what: str) -> tuple[Series, ...]:
+    return tuple(Series(f"{SAMPLE_TOPIC}.{name}.{axis}", f"{what} {axis}") for axis in "xyz")
+
+
+def _one(name: str, label: str) -> Series:
+    return Series(f"{SAMPLE_TOPIC}.{name}", label)
 
 
 PLOTS: tuple[PlotSpec, ...] = (
     PlotSpec("Plot!swing", "Swing angle", "deg", (
-        Series("/cable.swing_angle_deg", "swing angle"),
-        Series("/cable.swing_angle_max_deg", "max between samples", optional=True),
+        _one("cable.swing_angle_deg", "swing angle"),
+        _one("cable.swing_angle_max_deg", "max between samples"),
     ), min_y=0.0),
     PlotSpec("Plot!tension", "Cable tension", "N", (
-        Series("/cable.tension_n", "tension"),
-        Series("/cable.tension_min_n", "min between samples", optional=True),
-        Series("/cable.tension_max_n", "max between samples", optional=True),
+        _one("cable.tension_n", "tension"),
+        _one("cable.tension_min_n", "min between samples"),
+        _one("cable.tension_max_n", "max between samples"),
     ), reference_lines=((0.0, "slack below 0 N"),)),
-    PlotSpec("Plot!tracking", "Load position error", "m",
-             _xyz("/load.position_error", "error")),
+    PlotSpec("Plot!tracking", "Load position error", "m", _xyz("load.position_error", "error")),
     PlotSpec("Plot!thrust", "Thrust", "N", (
-        Series("/control.thrust_n", "thrust"),
-        Series("/control.thrust_min_n", "min between samples", optional=True),
-        Series("/control.thrust_max_n", "max between samples", optional=True),
+        _one("control.thrust_n", "commanded"),
+        _one("control.thrust_min_n", "min between samples"),
+        _one("control.thrust_max_n", "max between samples"),
+        _one("motors.thrust_n", "rotors (applied)"),
     )),
-    PlotSpec("Plot!rates", "Body rates", "rad/s", _xyz("/quad.body_rate", "rate")),
-    # real flight (issue 10): only in the layout of a log that has these topics
+    PlotSpec("Plot!rates", "Body rates", "rad/s", _xyz("quad.body_rate", "rate")),
+    # real flight: only in the layout of a log that has these fields
     PlotSpec("Plot!motors", "Rotor speeds", "rad/s", tuple(
-        Series(f"/motors.speed_radps[{k}]", f"rotor {k + 1}") for k in range(4))),
-    PlotSpec("Plot!wind", "Wind at the quadrotor", "m/s", _xyz("/wind.at_quad", "wind")),
+        _one(f"motors.speed_radps[{k}]", f"rotor {k + 1}") for k in range(4))),
+    PlotSpec("Plot!wind", "Wind at the quadrotor", "m/s", _xyz("wind.at_quad", "wind")),
 )
 
 
@@ -108,17 +113,19 @@ def writer_topics() -> tuple[str, ...]:
     return tuple(TOPICS)
 
 
+def columns_of(features: Iterable[str]) -> frozenset[str]:
+    """The /sample columns a log with these real-flight features has."""
+    from slungcli.log.fields import columns_of as table_columns
+
+    return frozenset(table_columns(tuple(features)))
+
+
 def _titled(config: dict[str, Any], title: str) -> dict[str, Any]:
     return {**config, **{key: title for key in TITLE_KEYS}}
 
 
-def _keep(series: Series, topics: Collection[str],
-          fields: Mapping[str, Collection[str]] | None) -> bool:
-    if series.topic not in topics:
-        return False
-    if fields is None:  # the log is not at hand: the fields every slung log has
-        return not series.optional
-    return series.field in fields.get(series.topic, ())
+def _keep(series: Series, topics: Collection[str], columns: Collection[str]) -> bool:
+    return series.topic in topics and series.column in columns
 
 
 def _plot_config(spec: PlotSpec, series: list[Series]) -> dict[str, Any]:
@@ -181,25 +188,19 @@ def _stack(ids: list[str], direction: str) -> Any:
             "splitPercentage": round(100.0 / len(ids), 3)}
 
 
-def build_layout(topics: Iterable[str] | None = None,
-                 fields: Mapping[str, Collection[str]] | None = None) -> dict[str, Any]:
-    """The layout document (a dict ready for `json.dumps`).
-
-    topics: the log's topics; by default those `slung sim` writes. A plot line whose topic is
-    absent is left out, and a plot left with no line too. fields: topic -> the dotted fields
-    of its messages (see `log_fields`); when given, every line is kept only if its field is
-    there, which also switches on the optional lines (per-step extremes) a log carries.
+def build_layout(features: Iterable[str] = (), topics: Iterable[str] | None = None
+                 ) -> dict[str, Any]:
+    """The layout document (a dict ready for `json.dumps`) for a log with these real-flight
+    features (`fields.FEATURES`; a log's own: `log_features`). A plot line whose field the log
+    does not have is left out, and a plot left with no line too. topics: the log's topics
+    (default: those `slung sim` writes).
     """
-    if topics is not None:
-        topic_set = set(topics)
-    elif fields is not None:
-        topic_set = set(fields)
-    else:
-        topic_set = set(writer_topics())
+    topic_set = set(writer_topics() if topics is None else topics)
+    columns = columns_of(features)
     config_by_id: dict[str, Any] = {THREE_D_ID: _three_d_config(topic_set)}
     plot_ids = []
     for spec in PLOTS:
-        series = [s for s in spec.series if _keep(s, topic_set, fields)]
+        series = [s for s in spec.series if _keep(s, topic_set, columns)]
         if series:
             config_by_id[spec.panel_id] = _plot_config(spec, series)
             plot_ids.append(spec.panel_id)
@@ -226,46 +227,18 @@ def layout_json(layout: Mapping[str, Any]) -> str:
     return json.dumps(layout, indent=2, allow_nan=False) + "\n"
 
 
-def _leaf_fields(value: Any, prefix: str, out: set[str]) -> None:
-    if isinstance(value, dict):
-        for key, item in value.items():
-            _leaf_fields(item, f"{prefix}.{key}" if prefix else key, out)
-    elif isinstance(value, list) and prefix and value and all(
-            isinstance(x, int | float) and not isinstance(x, bool) for x in value):
-        out.update(f"{prefix}[{k}]" for k in range(len(value)))  # /motors.speed_radps[0]
-    elif isinstance(value, (int, float)) and not isinstance(value, bool) and prefix:
-        out.add(prefix)
+def log_features(stream: BinaryIO) -> tuple[str, ...]:
+    """The real-flight features of a slung log (its `slung.scene` metadata), LogError for a
+    file that is not a complete slung log of format 3."""
+    from slungcli.log.reader import _scene_values
+    from slungcli.log.reader_summary import _open
+    from slungcli.log.schemas import LOG_FORMAT, LogError
 
-
-def log_fields(stream: BinaryIO) -> dict[str, set[str]]:
-    """Topic -> the dotted numeric fields of its first message, for each JSON topic of a log.
-
-    Objects nest with "."; arrays of numbers give one field per item (`speed_radps[0]`), other
-    arrays (scene entities, transforms) are left out, since the layout plots plain fields only.
-    A topic with no message maps to an empty set.
-    """
-    import zstandard
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-
-    from slungcli.log.schemas import LogError
-
-    # what a damaged chunk raises on the way (the summary was checked by the caller, if at all)
-    damaged = (McapError, ValueError, RuntimeError, zstandard.ZstdError)
-    try:
-        reader = make_reader(stream, validate_crcs=True)  # a damaged chunk can decode silently
-        summary = reader.get_summary()
-    except damaged as exc:
-        raise LogError(f"corrupt MCAP file: cannot read its summary ({exc})") from None
-    topics = sorted({ch.topic for ch in summary.channels.values()}) if summary else []
-    result: dict[str, set[str]] = {}
-    for topic in topics:
-        result[topic] = set()
-        try:
-            for _, _, message in reader.iter_messages(topics=[topic]):
-                _leaf_fields(json.loads(message.data), "", result[topic])
-                break
-        except damaged as exc:
-            raise LogError(f"corrupt MCAP file: cannot read the first {topic} message "
-                           f"({type(exc).__name__}: {exc})") from None
-    return result
+    _, _, metadata = _open(stream)
+    scene = metadata.get("slung.scene")
+    if scene is None:
+        raise LogError("not a slung run log: the MCAP file has no 'slung.scene' metadata")
+    if scene.get("log_format") != LOG_FORMAT:
+        raise LogError(f"a format-{scene.get('log_format', '1')} log: its message paths are "
+                       f"not those of format {LOG_FORMAT} (rewrite it: slung sim LOG -o NEW)")
+    return _scene_values(scene)["features"]

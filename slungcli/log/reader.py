@@ -1,5 +1,11 @@
-"""Reading a run: `read_run` gives the `RunRecord` of a log, from the chunks by their message
-indexes (two threads), or through `mcap`'s reader for files without indexes; format 1 and 2.
+"""Reading a run: `read_run` gives the `RunRecord` of a log.
+
+Format 3 (protobuf): the /sample and /events messages are cut out of each chunk by their message
+indexes and decoded with numpy against the layout the field table gives (`sample.py`), every
+byte but the numbers checked; a log whose messages have another valid protobuf layout (written
+by another tool) is decoded with the protobuf package from the log's own schema instead. Logs
+without chunk indexes are read record by record through `mcap`. Format 1 and 2 (JSON) logs are
+read by `reader_json.py`. Anything wrong is a one-line LogError.
 """
 
 from __future__ import annotations
@@ -7,235 +13,41 @@ from __future__ import annotations
 import json
 import struct
 import threading
+import zlib
 from collections.abc import Iterable
 from typing import Any, BinaryIO
 
 import numpy as np
-import zstandard
+from numpy.lib.recfunctions import structured_to_unstructured
 
-from slungcli.log.chunks import CHUNK_BYTES, _crc32
-from slungcli.log.reader_summary import (
-    _attachment,
-    _NeedTextError,
-    _open,
-    _Summary,
-    _text,
-    _Wrapped,
-)
-from slungcli.log.reader_tables import (
-    _at,
-    _check_times,
-    _decompress_into,
-    _get,
-    _messages,
-    _Segment,
-    _segment_of,
-    _shown,
-    _Table,
-    _table,
-)
-from slungcli.log.record import EVENT_LEVELS, FEATURE_FIELDS, Event, RunRecord
+from slungcli.log import wire
+from slungcli.log.fields import FEATURES
+from slungcli.log.reader_summary import _attachment, _open, _Summary, _text, _Wrapped
+from slungcli.log.record import EVENT_LEVELS, Event, RunRecord
+from slungcli.log.sample import layout_of, phase_name, split_numbers
 from slungcli.log.schemas import (
     EPOCH_NS,
     EVENTS_TOPIC,
-    HYBRID_CABLE_PROPERTIES,
-    OPTIONAL_TOPICS,
-    READ_TOPICS,
+    LOG_FORMAT,
+    SAMPLE_TOPIC,
+    TOPICS,
     LogError,
 )
 
-
-def _read_iter(stream: BinaryIO, topics: list[str]) -> dict[str, list[_Segment]]:
-    """Message data and log times per topic through mcap's iter_messages (any MCAP)."""
-    from mcap.reader import make_reader
-
-    stream.seek(0)
-    reader = make_reader(stream, validate_crcs=True)
-    raw: dict[str, list[bytes]] = {t: [] for t in topics}
-    times: dict[str, list[int]] = {t: [] for t in topics}
-    # File order (re-sorted by the caller where needed): mcap's log-time merge of chunks costs
-    # more than all the rest of read_run.
-    for _, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
-        raw[channel.topic].append(message.data)
-        times[channel.topic].append(message.log_time)
-    return {t: [_segment_of(raw[t], times[t])] for t in topics}
+READ_TOPICS = (SAMPLE_TOPIC, EVENTS_TOPIC)
+READ_FORMATS = ("1", "2", "3")
+# Refused before anything is allocated (a chunk of slung's is ~1 MiB and compresses ~2x):
+MAX_CHUNK_BYTES = 256 << 20  # a chunk's declared uncompressed size
+MAX_CHUNK_RATIO = 200  # uncompressed / compressed
 
 
-def _cut_numpy(chunk: np.ndarray, record: bytes, at: int, n: int, channel: int, offset: int
-               ) -> _Segment:
-    """kernel.take_chunk for one channel, in numpy (when nothing is compiled; nothing scanned).
-    The `n` Message Index entries at record[at:] must each point at a Message record of
-    `channel` inside the chunk."""
-    size = chunk.shape[0]
-    offsets = np.frombuffer(record, "<u8", 2 * n, at)[1::2]
-    if offsets.size and int(offsets.max()) + 31 > size:
-        raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
-    if np.any(offsets[1:] <= offsets[:-1]):
-        raise _IndexOutOfOrderError
-    starts = offsets.astype(np.int64)
-    # Record header: opcode, length (u64), channel (u16), sequence (u32), log time (u64).
-    fields = chunk[starts[:, None] + np.arange(23)]
-    length = fields[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
-    channel_ids = fields[:, 9].astype(np.int64) | (fields[:, 10].astype(np.int64) << 8)
-    ends = starts + 9 + length
-    if np.any(fields[:, 0] != 0x05) or np.any(channel_ids != channel) or np.any(length < 22) \
-            or np.any(ends > size):
-        raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
-    log_time = fields[:, 15:23].copy().view("<u8")[:, 0].astype(np.int64)
-    return _segment_of([chunk[a:b].tobytes() for a, b in zip((starts + 31).tolist(),
-                                                             ends.tolist(), strict=True)],
-                       log_time.tolist())
-
-
-class _IndexOutOfOrderError(Exception):
-    """A chunk's Message Index entries are not in file order (slung's and mcap's writers write
-    them so): they may have been changed, so the chunks are read record by record instead."""
-
-
-def _read_indexed(stream: BinaryIO, summary: _Summary, topics: list[str], scan: bool = True
-                  ) -> dict[str, list[_Segment]] | None:
-    """Message data and log times per topic, cut out of each chunk by its message indexes.
-
-    The fast path for slung's own logs (zstd or uncompressed chunks, message indexes present):
-    mcap's reader parses every record of a chunk in Python, the 4 KB /scene messages
-    included, which takes seconds for a 240 s run. Here only the records of the wanted channels
-    are touched. Returns None when the file does not have what this needs (then the caller
-    uses iter_messages). Chunk CRCs are checked. scan: the numbers are scanned in each chunk
-    and only the text of the scanner's templates kept; else every message's text.
-    """
-    from slungcli.sim import kernel
-
-    ids = {cid: topic for cid, topic in summary.topics.items() if topic in topics}
-    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
-    if not chunks or any(c.compression not in ("zstd", "") or not c.message_index_offsets
-                         for c in chunks):
-        return None  # e.g. an unchunked file, lz4, or chunks without message indexes
-    # Decompress, check and cut the chunks on two threads (zstandard and the compiled calls
-    # release the GIL): a 240 s log has ~160 chunks. Each chunk record is read when its turn
-    # comes (one at a time: the stream is shared), not all first: the file is not held whole.
-    local = threading.local()
-    reading = threading.Lock()
-    # Each channel's message count per chunk, from its Message Index record's header, so that
-    # the scanned numbers go straight into one matrix per topic (rows in chunk order) instead
-    # of a block per chunk that is then copied into the matrix.
-    rows: dict[tuple[int, int], int] = {}
-    totals = dict.fromkeys(ids, 0)
-    file_size = stream.seek(0, 2)
-    for ci in chunks:
-        for cid, offset in ci.message_index_offsets.items():
-            if cid not in ids:
-                continue
-            stream.seek(offset)
-            head = stream.read(15)
-            if len(head) != 15:
-                raise LogError(f"corrupt MCAP file: bad message index at byte {offset}")
-            op, _, channel, nbytes = struct.unpack("<BQHI", head)
-            if op != 0x07 or channel != cid or nbytes % 16 or offset + 15 + nbytes > file_size:
-                raise LogError(f"corrupt MCAP file: bad message index at byte {offset}")
-            rows[ci.chunk_start_offset, cid] = totals[cid]
-            totals[cid] += nbytes // 16
-    matrices: dict[int, np.ndarray] = {}
-    allocating = threading.Lock()
-
-    def place(cid: int, chunk_at: int, block: np.ndarray) -> tuple[np.ndarray, int] | None:
-        """block into its rows of the channel's matrix (allocated by the first chunk that has
-        numbers); None where its width is not the matrix's (a layout that changes)."""
-        with allocating:
-            if cid not in matrices:
-                matrices[cid] = np.empty((totals[cid], block.shape[1]))
-        matrix, row = matrices[cid], rows[chunk_at, cid]
-        if matrix.shape[1] != block.shape[1] or row + block.shape[0] > matrix.shape[0]:
-            return None
-        matrix[row : row + block.shape[0]] = block
-        return matrix, row
-
-    def cut(ci: Any) -> list[tuple[str, _Segment]]:
-        wanted = [(cid, off) for cid, off in ci.message_index_offsets.items() if cid in ids]
-        if not wanted:
-            return []
-        with reading:
-            stream.seek(ci.chunk_start_offset)
-            record = stream.read(ci.chunk_length + ci.message_index_length)
-        opcode, _, _, _, size, crc, clen = struct.unpack_from("<BQQQQII", record)
-        head = 9 + 8 + 8 + 8 + 4 + 4 + clen
-        (packed_len,) = struct.unpack_from("<Q", record, head)
-        if opcode != 0x06 or head + 8 + packed_len > ci.chunk_length:
-            raise LogError(f"corrupt MCAP file: bad chunk record at byte {ci.chunk_start_offset}")
-        packed = record[head + 8 : head + 8 + packed_len]
-        if ci.compression:
-            # Into one buffer per thread, reused: writing 145 MB of fresh memory (one new bytes
-            # object per chunk) costs more page faults than the decompression itself.
-            if getattr(local, "buffer", None) is None or local.buffer.shape[0] < size:
-                local.buffer = np.empty(max(size, CHUNK_BYTES + CHUNK_BYTES // 2), np.uint8)
-            data = local.buffer[:size]
-            if getattr(local, "decompressor", None) is None:  # one per thread, reused
-                local.decompressor = zstandard.ZstdDecompressor()
-            complete = _decompress_into(packed, data, local.decompressor)
-        else:
-            data, complete = np.frombuffer(packed, np.uint8), len(packed) == size
-        if not complete or (crc and _crc32(data) != crc):
-            raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} fails "
-                           "its CRC check")
-        plan = []
-        for cid, offset in wanted:
-            at = offset - ci.chunk_start_offset
-            op, _, channel, nbytes = struct.unpack_from("<BQHI", record, at)
-            if op != 0x07 or channel != cid or at + 15 + nbytes > len(record) or nbytes % 16:
-                raise LogError(f"corrupt MCAP file: bad message index at byte {offset}")
-            # entries start 15 bytes in: opcode, record length (u64), channel, entries length
-            plan.append((at + 15, nbytes // 16, cid, int(scan and ids[cid] != EVENTS_TOPIC)))
-        if not kernel.COMPILED:
-            return [(ids[cid], _cut_numpy(data, record, at, n, cid, offset))
-                    for (at, n, cid, _), (_, offset) in zip(plan, wanted, strict=True)]
-        # Every channel in one compiled call, on this worker thread while the chunk is in
-        # cache; the numbers scanned and the data copied into scratch space of this thread
-        # (a number and its separator take two bytes or more), then out of it.
-        if getattr(local, "gathered", None) is None or local.gathered.shape[0] < size:
-            local.gathered = np.empty(size, np.uint8)
-            local.numbers = np.empty(size // 2 + 1, np.float64)
-        gathered, numbers = local.gathered, local.numbers
-        positions, status = kernel.take_chunk(data, record, np.array(plan), numbers, gathered)
-        out, at_position, at_number, at_gathered = [], 0, 0, 0
-        for c, ((_, n, cid, _), (_, offset)) in enumerate(zip(plan, wanted, strict=True)):
-            bad, per_message, length = status[3 * c : 3 * c + 3].tolist()
-            if bad == -2:
-                raise _IndexOutOfOrderError
-            if bad >= 0:
-                raise LogError(f"corrupt MCAP file: message index at byte {offset} is wrong")
-            starts, ends, times, templates = positions[at_position : at_position + 4 * n
-                                                       ].reshape(4, n)
-            segment = _Segment(gathered[at_gathered : at_gathered + length].copy(), starts,
-                               ends, times)
-            if per_message >= 0:
-                block = numbers[at_number : at_number + n * per_message].reshape(n, per_message)
-                placed = place(cid, ci.chunk_start_offset, block)
-                if placed is None:
-                    segment.numbers = block.copy()
-                else:
-                    matrix, row = placed
-                    segment.numbers = matrix[row : row + n]  # a view
-                    segment.placed = (matrix, row)
-                segment.templates = templates
-                segment.complete = False  # only the templates' text: take_chunk
-                at_number += n * per_message
-            out.append((ids[cid], segment))
-            at_position, at_gathered = at_position + 4 * n, at_gathered + length
-        return out
-
-    segments: dict[str, list[_Segment]] = {t: [] for t in topics}
-    try:
-        for pieces in _map_on_two_threads(cut, chunks):
-            for topic, segment in pieces:
-                segments[topic].append(segment)
-    except _IndexOutOfOrderError:
-        return None
-    return segments
+def _at(log_ns: int) -> str:
+    return f"t = {(int(log_ns) - EPOCH_NS) / 1e9:.9g} s"
 
 
 def _map_on_two_threads(fn: Any, items: list) -> list:
-    """[fn(x) for x in items], on this thread and one more, items taken in order; if any call
-    raises, the exception of the first such item is raised (as pool.map would). Not
-    concurrent.futures: importing it costs ~5 ms of every `slung analyze`."""
+    """[fn(x) for x in items], on this thread and one more (zstd releases the GIL); the first
+    failing item's exception is raised. Not concurrent.futures: importing it costs ~5 ms."""
     results: list = [None] * len(items)
     errors: dict[int, BaseException] = {}
     taken = iter(range(len(items)))
@@ -258,248 +70,402 @@ def _map_on_two_threads(fn: Any, items: list) -> list:
     helper.start()
     work()
     helper.join()
-    if errors:  # every item before the first failing one was taken, hence finished
+    if errors:
         raise errors[min(errors)]
     return results
 
 
-def read_run(stream: BinaryIO, topics: Iterable[str] | None = None) -> RunRecord:
-    """Rebuild the RunRecord of a slung log from `topics` (default: all of READ_TOPICS, and
-    the real-flight topics /motors, /wind, /measured that the log has).
-
-    Reads through the MCAP summary and chunk index; fields of topics not read are empty arrays
-    of the right width ((0, 3), (0,), ...). /tf and /scene carry nothing the record lacks: asking
-    for them only checks they exist. Raises LogError (one line) for a file that is not MCAP, is
-    truncated or corrupt, was not written by slung, or lacks an asked-for topic.
-    """
+def read_run(stream: BinaryIO, topics: Iterable[str] | None = None,
+             notes: list[str] | None = None) -> RunRecord:
+    """The RunRecord of a slung log (`topics`: of READ_TOPICS, default both; the fields of a
+    topic not read are empty). Raises LogError (one line) for a file that is not MCAP, is
+    truncated or corrupt, was not written by slung, or lacks an asked-for topic. `notes` gets a
+    line for a log read through a slow path (format 2)."""
     stream, summary, metadata = _open(stream, messages=True)
-    present = set(summary.topics.values())
-    default = (*READ_TOPICS, *(t for t in OPTIONAL_TOPICS if t in present))
-    wanted = list(dict.fromkeys(default if topics is None else topics))
-    # Anything unexpected in a message (a string where a number belongs, ...) is a LogError too.
-    with _Wrapped("not a valid slung run log"):
-        return _rebuild(stream, summary, metadata, wanted)
-
-
-def _decode(stream: BinaryIO, summary: _Summary, decode: list[str], scan: bool
-            ) -> tuple[dict[str, _Table], list, np.ndarray]:
-    """The tables of the sample topics in `decode`, and the events (decoded, log times)."""
-    with _Wrapped("corrupt MCAP file"):
-        if summary.messages is not None:  # read by streaming through the file
-            segments = {t: [_segment_of(summary.messages.get(t, ([], []))[1],
-                                        summary.messages.get(t, ([], []))[0])]
-                        for t in decode}
-        else:
-            indexed = _read_indexed(stream, summary, decode, scan) if decode else {}
-            segments = indexed if indexed is not None else _read_iter(stream, decode)
-    tables: dict[str, _Table] = {}
-    events_msgs: list = []
-    events_ns = np.zeros(0, np.int64)
-    for topic in list(segments):
-        segs = segments.pop(topic)  # (its numbers are freed once in its table)
-        times = np.concatenate([seg.times for seg in segs]) if segs else np.zeros(0, np.int64)
-        order = None
-        if topic == EVENTS_TOPIC:
-            # events are in time order in slung's logs; sort (stably) where they are not
-            order = np.argsort(times, kind="stable") if np.any(np.diff(times) < 0) else None
-        with _Wrapped(f"{topic}: a message is not valid JSON"):
-            if topic == EVENTS_TOPIC:
-                events_msgs = json.loads(b"[" + b",".join(_messages(segs, order)) + b"]")
-                events_ns = times if order is None else times[order]
-            else:
-                tables[topic] = _table(topic, segs, order)
-    return tables, events_msgs, events_ns
-
-
-# The per-step extremes of log format 2 (PLAN.md, A.2): RunRecord field -> (topic, field).
-EXTREME_LOG_FIELDS = {
-    "tension_min_n": ("/cable", "tension_min_n"),
-    "tension_max_n": ("/cable", "tension_max_n"),
-    "thrust_min_n": ("/control", "thrust_min_n"),
-    "thrust_max_n": ("/control", "thrust_max_n"),
-    "torque_max_nm": ("/control", "torque_max_nm"),
-    "tilt_max_deg": ("/quad", "tilt_max_deg"),
-    "swing_angle_max_deg": ("/cable", "swing_angle_max_deg"),
-    "load_speed_max_mps": ("/load", "speed_max_mps"),
-    "quad_speed_max_mps": ("/quad", "speed_max_mps"),
-}
-READ_FORMATS = ("1", "2")  # log formats this reader knows; format 1 has no extremes
-
-
-def _rebuild(stream: BinaryIO, summary: _Summary, metadata: dict, wanted: list[str]
-             ) -> RunRecord:
-    """read_run after the file checks: decode the wanted topics into a RunRecord."""
-    present = set(summary.topics.values())
-    for topic in wanted:
-        if topic not in present:
-            raise LogError(f"the log has no topic {topic}")
-    if "slung.scene" not in metadata:
+    wanted = list(dict.fromkeys(READ_TOPICS if topics is None else topics))
+    scene = metadata.get("slung.scene")
+    if scene is None:
         raise LogError("not a slung run log: the MCAP file has no 'slung.scene' metadata")
-    scene = metadata["slung.scene"]
     log_format = scene.get("log_format", "1")
     if log_format not in READ_FORMATS:
         raise LogError(f"the log's format is {log_format!r} (slung.scene log_format); this "
                        f"slung reads formats {', '.join(READ_FORMATS)}: a newer slung wrote it?")
+    with _Wrapped("not a valid slung run log"):
+        if log_format != LOG_FORMAT:
+            from slungcli.log.reader_json import read_json_run
 
-    decode = [t for t in wanted if t in READ_TOPICS or t in OPTIONAL_TOPICS]
+            if notes is not None:
+                notes.append(f"a format-{log_format} log (JSON messages): read through the "
+                             "plain mcap and json path, slower than format 3")
+            return read_json_run(stream, summary, metadata, wanted)
+        return _rebuild(stream, summary, metadata, wanted)
+
+
+def _scene_values(scene: dict[str, str]) -> dict[str, Any]:
+    """slung.scene's JSON values, each checked."""
+    def load(key: str, default: str) -> Any:
+        try:
+            return json.loads(scene.get(key, default))
+        except ValueError:
+            raise LogError(f"slung.scene {key} is not valid JSON") from None
+
+    features = load("features", "[]")
+    if not isinstance(features, list) or any(f not in FEATURES for f in features) \
+            or features != [f for f in FEATURES if f in features]:
+        raise LogError(f"slung.scene features must be a list of {', '.join(FEATURES)} in that "
+                       f"order, got {str(features)[:80]}")
+    names = load("phase_names", "[]")
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise LogError("slung.scene phase_names must be a list of strings")
+    length = load("cable_length_m", "1.0")
+    if isinstance(length, bool) or not isinstance(length, int | float) \
+            or not np.isfinite(length) or length <= 0:
+        raise LogError(f"slung.scene cable_length_m must be a positive number, got {length!r}")
+    points = {}
+    for key in ("reference_path_m", "waypoints_m"):
+        value = np.array(load(key, "[]"), dtype=np.float64)
+        if value.size and (value.ndim != 2 or value.shape[1] != 3 or
+                           not np.all(np.isfinite(value))):
+            raise LogError(f"slung.scene {key} must be a list of finite [x, y, z] points")
+        points[key] = value.reshape(-1, 3)
+    return {"features": tuple(features), "phase_names": tuple(names),
+            "cable_length_m": float(length), **points}
+
+
+class _Messages:
+    """One topic's messages cut out of the chunks: their data, log times and sequences."""
+
+    def __init__(self) -> None:
+        self.chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (chunk, at, n)
+        self.datas: list[bytes] = []  # read record by record (no index)
+        self.times: list[int] = []
+
+
+def _decompress(stream: BinaryIO, ci: Any, file_size: int, lock: threading.Lock) -> np.ndarray:
+    """The records of one chunk, sizes checked before anything is allocated."""
+    import zstandard
+
+    if ci.compression not in ("zstd", ""):
+        raise LogError(f"corrupt MCAP file: chunk at byte {ci.chunk_start_offset} is compressed "
+                       f"with {ci.compression!r} (slung writes zstd)")
+    if ci.chunk_start_offset + ci.chunk_length > file_size or ci.chunk_length < 40:
+        raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} runs "
+                       "past the end")
+    with lock:
+        stream.seek(ci.chunk_start_offset)
+        record = stream.read(ci.chunk_length)
+    if record[0] != 0x06:
+        raise LogError(f"corrupt MCAP file: no chunk at byte {ci.chunk_start_offset}")
+    _, _, raw_size, crc, n = struct.unpack_from("<QQQII", record, 9)
+    name = record[41 : 41 + n].decode(errors="replace")
+    (packed_size,) = struct.unpack_from("<Q", record, 41 + n)
+    packed = record[49 + n : 49 + n + packed_size]
+    if len(packed) != packed_size or name != ci.compression:
+        raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} is damaged")
+    if raw_size > MAX_CHUNK_BYTES or raw_size > MAX_CHUNK_RATIO * packed_size + (1 << 20):
+        raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} declares "
+                       f"{raw_size} bytes from {packed_size} (at most {MAX_CHUNK_RATIO}x, "
+                       f"{MAX_CHUNK_BYTES >> 20} MiB): not a slung log")
+    if name == "zstd":
+        try:
+            raw = zstandard.ZstdDecompressor().decompress(packed, max_output_size=raw_size)
+        except zstandard.ZstdError as error:
+            raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} does "
+                           f"not decompress: {error}") from None
+    else:
+        raw = packed
+    # zstd checks its frame's own checksum (slung writes one); the chunk's CRC where it lacks it
+    checked = name == "zstd" and zstandard.get_frame_parameters(packed).has_checksum
+    if len(raw) != raw_size or (crc and not checked and zlib.crc32(raw) != crc):
+        raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} fails its "
+                       "size or CRC check")
+    return np.frombuffer(raw, dtype=np.uint8)
+
+
+def _index_entries(stream: BinaryIO, offset: int, channel: int, file_size: int,
+                   lock: threading.Lock) -> np.ndarray:
+    with lock:
+        stream.seek(offset)
+        head = stream.read(15)
+        if len(head) != 15:
+            raise LogError(f"corrupt MCAP file: bad message index at byte {offset}")
+        op, _, cid, nbytes = struct.unpack("<BQHI", head)
+        if op != 0x07 or cid != channel or nbytes % 16 or offset + 15 + nbytes > file_size:
+            raise LogError(f"corrupt MCAP file: bad message index at byte {offset}")
+        data = stream.read(nbytes)
+    return np.frombuffer(data, dtype="<u8").reshape(-1, 2).astype(np.int64)
+
+
+def _cut(chunk: np.ndarray, entries: np.ndarray, channel: int, where: str
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(offsets of the message data, data lengths, log times) of the indexed messages of one
+    channel in a chunk, every record head checked."""
+    at = entries[:, 1]
+    if at.size and (at.min() < 0 or at.max() + 31 > chunk.shape[0]):
+        raise LogError(f"corrupt MCAP file: message index of {where} points outside its chunk")
+    head = chunk[at[:, None] + np.arange(31)].copy().view(
+        np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
+                  ("log_time", "<u8"), ("publish_time", "<u8")])).reshape(-1)
+    length = head["length"].astype(np.int64)
+    if np.any(head["op"] != 5) or np.any(head["channel"] != channel) or np.any(length < 22) \
+            or np.any(at + 9 + length > chunk.shape[0]) \
+            or np.any(head["log_time"].astype(np.int64) != entries[:, 0]):
+        raise LogError(f"corrupt MCAP file: message index of {where} is wrong")
+    return at + 31, length - 22, entries[:, 0]
+
+
+def _gather(stream: BinaryIO, summary: _Summary, channels: dict[int, str], layout: Any = None
+            ) -> dict[str, tuple[list, list]]:
+    """Per topic: [(chunk, data offsets, lengths, log times, /sample decoded with `layout` or
+    None)] in chunk order, or for a file read record by record [(data, log time)]."""
+    if summary.messages is not None:
+        return {topic: ([], list(zip(*summary.messages.get(topic, ([], [])), strict=True)))
+                for topic in channels.values()}
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    file_size = stream.seek(0, 2)
+    lock = threading.Lock()
+
+    def one(ci: Any) -> list:
+        wanted = {cid: off for cid, off in ci.message_index_offsets.items() if cid in channels}
+        if not wanted:
+            return []
+        chunk = _decompress(stream, ci, file_size, lock)
+        out = []
+        for cid, offset in wanted.items():
+            entries = _index_entries(stream, offset, cid, file_size, lock)
+            cut = _cut(chunk, entries, cid, channels[cid])
+            decoded = _decode_block(layout, chunk, *cut) if layout is not None \
+                and channels[cid] == SAMPLE_TOPIC else None
+            out.append((channels[cid], chunk, *cut, decoded))
+        return out
+
+    if any(not c.message_index_offsets for c in chunks):
+        raise LogError("the log's chunks have no message indexes (slung writes them): cannot "
+                       "read it")
+    result: dict[str, tuple[list, list]] = {topic: ([], []) for topic in channels.values()}
+    for parts in _map_on_two_threads(one, chunks):
+        for topic, *part in parts:
+            result[topic][0].append(part)
+    return result
+
+
+def _rebuild(stream: BinaryIO, summary: _Summary, metadata: dict, wanted: list[str]
+             ) -> RunRecord:
+    for topic in wanted:
+        if topic not in TOPICS:
+            raise LogError(f"a slung log (format {LOG_FORMAT}) has no topic {topic} (its "
+                           f"topics: {', '.join(TOPICS)})")
+    present = set(summary.topics.values())
+    for topic in wanted:
+        if topic not in present:
+            raise LogError(f"the log has no topic {topic}")
+    for cid, encoding in summary.encodings.items():
+        if encoding != "protobuf":
+            raise LogError(f"channel {summary.topics.get(cid, cid)} has message encoding "
+                           f"{encoding!r}: a slung log (format 3) is protobuf throughout")
+    scene = _scene_values(metadata["slung.scene"])
+    channels = {cid: topic for cid, topic in summary.topics.items() if topic in wanted}
+    layout = layout_of(scene["features"])
     with _Wrapped("corrupt MCAP file"):
-        attachments = {name: _attachment(stream, summary, name) or b""
+        attachments = {name: _attachment(stream, summary, name)
                        for name in ("mission.yaml", "mission.json")}
-        phase_names = tuple(json.loads(scene.get("phase_names", "[]")))
-        path = np.array(json.loads(scene.get("reference_path_m", "[]")), float).reshape(-1, 3)
-        points = np.array(json.loads(scene.get("waypoints_m", "[]")), float).reshape(-1, 3)
-        cable_length_m = float(scene.get("cable_length_m", "1.0"))
-    texts = {name: _text(name, data) for name, data in attachments.items()}
-    try:
-        tables, events_msgs, events_ns = _decode(stream, summary, decode, scan=True)
-    except _NeedTextError:  # a topic's layout changes between chunks: read all of its text
-        tables, events_msgs, events_ns = _decode(stream, summary, decode, scan=False)
-
-    sample_topics = [t for t in decode if t != EVENTS_TOPIC]
-    counts = {t: tables[t].n for t in sample_topics}
-    if len(set(counts.values())) > 1:
-        raise LogError(f"topics have different message counts: {counts}")
-    n = next(iter(counts.values()), 0)
-    log_ns = tables[sample_topics[0]].log_ns if sample_topics else np.zeros(0, np.int64)
-    for topic in sample_topics:
-        table = tables[topic]
-        _check_times(topic, table.stamps(), table.log_ns, samples=True)
-        differ = np.flatnonzero(table.log_ns != log_ns)
-        if differ.size:
-            k = int(differ[0])
-            raise LogError(f"{topic}: message {k} is logged at {_at(table.log_ns[k])}, the "
-                           f"same message of {sample_topics[0]} at {_at(log_ns[k])} (every "
-                           "sample topic has one message per sample, at the sample's time)")
-    time_s = (log_ns - EPOCH_NS) / 1e9
-
-    def vec(topic: str, name: str, keys: str = "xyz") -> np.ndarray:
-        if topic not in tables:
-            return np.zeros((0, len(keys)))
-        return tables[topic].column(name, keys)
-
-    def scal(topic: str, name: str) -> np.ndarray:
-        return tables[topic].column(name) if topic in tables else np.zeros(0)
-
-    extremes = {}
-    for field_name, (topic, name) in EXTREME_LOG_FIELDS.items():
-        if topic not in tables:
-            continue
-        if tables[topic].has(name) or log_format != "1":  # format 2 must have them
-            extremes[field_name] = scal(topic, name)
-
-    names = list(phase_names)
-    phase_index = np.zeros(0, dtype=np.int64)
-    if "/reference" in tables:  # a phase missing from slung.scene is kept, in order seen
-        phase_index, names = tables["/reference"].string_codes("phase", names)
-        phase_index = phase_index.reshape(n)
-
-    quat = vec("/quad", "orientation", "xyzw")
-    flight = _flight_fields(tables)
-    events = []
-    if events_msgs:
-        table = _Table(EVENTS_TOPIC, events_msgs, events_ns)
-        _check_times(EVENTS_TOPIC, table.stamps(), events_ns, samples=False)
-    for m, ns in zip(events_msgs, events_ns.tolist(), strict=True):
-        level = _get(m, EVENTS_TOPIC, ns, "level")
-        text = {key: _get(m, EVENTS_TOPIC, ns, key) for key in ("message", "name")}
-        for key, value in text.items():
-            if not isinstance(value, str):
-                raise LogError(f"{EVENTS_TOPIC}: {key} of the message at {_at(ns)} is "
-                               f"{_shown(value)}, not a string")
-        events.append(Event(
-            time_s=(ns - EPOCH_NS) / 1e9,
-            level=EVENT_LEVELS[level - 1] if type(level) is int and 1 <= level <= 5 else "info",
-            message=text["message"],
-            name=text["name"],
-        ))
-
+        gathered = _gather(stream, summary, channels, layout)
+    texts = {name: _text(name, data) for name, data in attachments.items() if data is not None}
+    arrays: dict[str, np.ndarray] = {}
+    log_ns = np.zeros(0, np.int64)
+    phase_index = np.zeros(0, np.int64)
+    names = list(scene["phase_names"])
+    if SAMPLE_TOPIC in wanted:
+        log_ns, arrays, phase_index, names = _samples(summary, layout, gathered[SAMPLE_TOPIC],
+                                                      names)
+    events = _events(gathered[EVENTS_TOPIC]) if EVENTS_TOPIC in wanted else ()
+    empty = {f.attr: np.zeros((0, f.width) if f.width else 0) for f in layout_of(
+        scene["features"]).numeric + layout.bools}
     return RunRecord(
-        time_s=time_s,
-        load_position_m=vec("/load", "position"),
-        load_velocity_mps=vec("/load", "velocity"),
-        load_position_error_m=vec("/load", "position_error"),
-        cable_direction=vec("/cable", "direction"),
-        cable_angular_velocity_radps=vec("/cable", "angular_velocity"),
-        swing_angle_deg=scal("/cable", "swing_angle_deg"),
-        tension_n=scal("/cable", "tension_n"),
-        quad_position_m=vec("/quad", "position"),
-        quad_velocity_mps=vec("/quad", "velocity"),
-        quad_orientation=quat[:, [3, 0, 1, 2]],
-        body_rate_radps=vec("/quad", "body_rate"),
-        tilt_deg=scal("/quad", "tilt_deg"),
-        force_n=vec("/control", "force"),
-        saturated_force_n=vec("/control", "saturated_force"),
-        thrust_n=scal("/control", "thrust_n"),
-        torque_nm=vec("/control", "torque"),
-        reference_position_m=vec("/reference", "position"),
-        reference_velocity_mps=vec("/reference", "velocity"),
-        reference_acceleration_mps2=vec("/reference", "acceleration"),
+        time_s=(log_ns - EPOCH_NS) / 1e9,
+        **{**empty, **arrays},
         phase_index=phase_index,
         phase_names=tuple(names),
-        events=tuple(events),
+        events=events,
         metadata=dict(metadata["slung.run"]),
         mission_yaml=texts.get("mission.yaml", ""),
         mission_json=texts.get("mission.json", ""),
-        cable_length_m=cable_length_m,
-        reference_path_m=path,
-        waypoints_m=points,
-        **extremes,
-        **flight,
+        cable_length_m=scene["cable_length_m"],
+        reference_path_m=scene["reference_path_m"],
+        waypoints_m=scene["waypoints_m"],
     )
 
 
-# The real-flight fields (issue 10): RunRecord field -> (topic, field, keys); keys "" for a
-# number, "bool" for true / false, "xyz" / "xyzw" for an object (xyzw: stored scalar first),
-# 4 for an array of 4 numbers. A topic that is absent, or /cable without them, leaves the
-# fields empty (the feature was off).
-HYBRID_CABLE_FIELDS = {
-    "cable_taut": ("/cable", "taut", "bool"),
-    "cable_distance_m": ("/cable", "distance_m", ""),
-    "cable_slack_s": ("/cable", "slack_s", ""),
-    "cable_slack_starts": ("/cable", "slack_starts", ""),
-    "cable_snap_impulse_max_ns": ("/cable", "snap_impulse_max_ns", ""),
-    "cable_energy_lost_j": ("/cable", "energy_lost_j", ""),
-}
-OPTIONAL_TOPIC_FIELDS = {
-    "motor_speed_command_radps": ("/motors", "speed_command_radps", 4),
-    "motor_speed_radps": ("/motors", "speed_radps", 4),
-    "motor_saturated": ("/motors", "saturated", "bool"),
-    "motor_saturated_s": ("/motors", "saturated_s", ""),
-    "motor_speed_max_radps": ("/motors", "speed_max_radps", ""),
-    "rotor_thrust_n": ("/motors", "thrust_n", ""),
-    "rotor_torque_nm": ("/motors", "torque", "xyz"),
-    "wind_at_quad_mps": ("/wind", "at_quad", "xyz"),
-    "wind_at_load_mps": ("/wind", "at_load", "xyz"),
-    "measured_load_position_m": ("/measured", "load_position", "xyz"),
-    "measured_load_velocity_mps": ("/measured", "load_velocity", "xyz"),
-    "measured_cable_direction": ("/measured", "cable_direction", "xyz"),
-    "measured_attitude": ("/measured", "attitude", "xyzw"),
-    "measured_body_rate_radps": ("/measured", "body_rate", "xyz"),
-}
-assert set(HYBRID_CABLE_FIELDS) | set(OPTIONAL_TOPIC_FIELDS) == {
-    name for fields in FEATURE_FIELDS.values() for name in fields}
-assert [f for _, f, _ in HYBRID_CABLE_FIELDS.values()] == list(HYBRID_CABLE_PROPERTIES)
+def _decode_block(layout: Any, buffer: np.ndarray, at: np.ndarray, lengths: np.ndarray,
+                  log_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[int]]:
+    """Numbers (n_doubles, m), one-byte varints (m, .) and words (m, .) of m /sample messages
+    of one chunk, and the rows that are not in the layout (for `_decode_generic`)."""
+    m = at.shape[0]
+    values = np.zeros((layout.n_doubles, m))
+    small = np.zeros((m, len(layout.small)), np.uint8)
+    words = np.zeros((m, len(layout.words)), np.uint32)
+    generic: list[int] = []
+    widths = wire.nanos_widths(log_ns)
+    doubles = [f"d{k}" for k in range(layout.n_doubles)]
+    for w in np.unique(widths).tolist():
+        pick = np.flatnonzero(widths == w)
+        t = layout.template(int(w))
+        fits = lengths[pick] == len(t.data)
+        generic += pick[~fits].tolist()
+        pick = pick[fits]
+        if not pick.size:
+            continue
+        rows = buffer[at[pick, None] + np.arange(len(t.data))]
+        const = t.constant_columns()
+        same = np.all(rows[:, const] == np.frombuffer(t.data, np.uint8)[const], axis=1)
+        sec, nanos = wire.split_ns(log_ns[pick])
+        view = rows.view(t.dtype()).reshape(-1)
+        same &= np.all(view["t0"] == wire.varint_bytes(sec, 5), axis=1)
+        if w:
+            same &= np.all(view["n0"] == wire.varint_bytes(nanos, w), axis=1)
+        generic += pick[~same].tolist()
+        if not same.all():
+            pick, view = pick[same], view[same]
+        values[:, pick] = structured_to_unstructured(view[doubles]).T
+        for k in range(len(layout.small)):
+            small[pick, k] = view[f"s{k}"]
+        for k in range(len(layout.words)):
+            words[pick, k] = view[f"w{k}"]
+    return values, small, words, generic
 
 
-def _flight_fields(tables: dict[str, _Table]) -> dict[str, np.ndarray]:
-    """The real-flight fields of the topics read (none where the feature was off)."""
-    out: dict[str, np.ndarray] = {}
-    cable = tables.get("/cable")
-    if cable is not None and cable.n and any(cable.has(f) for _, f, _ in
-                                             HYBRID_CABLE_FIELDS.values()):
-        fields = HYBRID_CABLE_FIELDS  # one of them there: all of them must be
-    else:
-        fields = {}
-    fields = {**fields, **{name: spec for name, spec in OPTIONAL_TOPIC_FIELDS.items()
-                           if spec[0] in tables and tables[spec[0]].n}}
-    for name, (topic, field_name, keys) in fields.items():
-        table = tables[topic]
-        if keys == "bool":
-            out[name] = table.bool_column(field_name)
-        elif keys == 4:
-            out[name] = table.array_column(field_name, 4)
-        elif keys == "xyzw":
-            out[name] = table.column(field_name, "xyzw")[:, [3, 0, 1, 2]]
-        else:
-            out[name] = table.column(field_name, keys)
-    return out
+def _samples(summary: _Summary, layout: Any, gathered: tuple[list, list], names: list[str]):
+    """log times, record arrays, phase indexes and names of the /sample messages."""
+    parts, loose = gathered
+    if loose:  # read record by record: make one pseudo-chunk of the data
+        data = np.frombuffer(b"".join(d for d, _ in loose), np.uint8)
+        lengths = np.array([len(d) for d, _ in loose], np.int64)
+        parts = [(data, np.cumsum(lengths) - lengths, lengths,
+                  np.array([t for _, t in loose], np.int64), None)]
+    log_ns = np.concatenate([p[3] for p in parts]) if parts else np.zeros(0, np.int64)
+    blocks = [p[4] if p[4] is not None else _decode_block(layout, *p[:4]) for p in parts]
+    values = (np.concatenate([b[0] for b in blocks], axis=1) if len(blocks) != 1
+              else blocks[0][0]) if blocks else np.zeros((layout.n_doubles, 0))
+    small = np.concatenate([b[1] for b in blocks]) if blocks else np.zeros(
+        (0, len(layout.small)), np.uint8)
+    words = np.concatenate([b[2] for b in blocks]) if blocks else np.zeros(
+        (0, len(layout.words)), np.uint32)
+    generic, row = [], 0
+    for p, b in zip(parts, blocks, strict=True):
+        generic += [(p, k, row + k) for k in b[3]]
+        row += p[1].shape[0]
+    values = values.T  # (n, n_doubles), each column contiguous
+    if generic:
+        _decode_generic(summary, layout, generic, values, small, words)
+    if not np.all(np.isfinite(values)):
+        k = int(np.argwhere(~np.isfinite(values))[0, 0])
+        raise LogError(f"{SAMPLE_TOPIC}: the message at {_at(log_ns[k])} holds a number that is "
+                       "not finite (NaN or Infinity)")
+    bools = small[:, : len(layout.bools)]
+    if np.any(bools > 1):
+        k = int(np.argwhere(bools > 1)[0, 0])
+        raise LogError(f"{SAMPLE_TOPIC}: a boolean of the message at {_at(log_ns[k])} is "
+                       "neither true nor false")
+    _check_times(log_ns)
+    arrays = split_numbers(layout, values)
+    for k, f in enumerate(layout.bools):
+        arrays[f.attr] = bools[:, k].astype(np.float64)
+    lookup = {name: k for k, name in enumerate(names)}
+    codes = (small[:, -1].astype(np.int64) << 32) | words[:, 0].astype(np.int64)
+    unique, inverse = np.unique(codes, return_inverse=True)
+    to_index = np.empty(unique.shape[0], np.int64)
+    for j, code in enumerate(unique.tolist()):
+        try:
+            name = phase_name(code >> 32, code & 0xFFFFFFFF)
+        except ValueError as error:
+            k = int(np.flatnonzero(codes == code)[0])
+            raise LogError(f"{SAMPLE_TOPIC}: reference.phase of the message at "
+                           f"{_at(log_ns[k])}: {error}") from None
+        if name not in lookup:  # a phase missing from slung.scene is kept
+            lookup[name] = len(names)
+            names.append(name)
+        to_index[j] = lookup[name]
+    return log_ns, arrays, to_index[inverse.reshape(-1)], names
+
+
+def _decode_generic(summary: _Summary, layout: Any, rows: list, values: np.ndarray,
+                    small: np.ndarray, words: np.ndarray) -> None:
+    """Decode the messages `rows` ((chunk part, row in it, row in the run)) with the protobuf
+    package, from the log's own schema: any valid encoding of slung.Sample (fields left out
+    are zero, in any order)."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    from slungcli.log.sample import SampleLayout  # noqa: F401  (layout's type)
+
+    schema = summary.schemas.get("slung.Sample")
+    if schema is None:
+        raise LogError("the log has no slung.Sample schema")
+    pool = descriptor_pool.DescriptorPool()
+    for fd in descriptor_pb2.FileDescriptorSet.FromString(schema).file:
+        pool.Add(fd)
+    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("slung.Sample"))
+    for (buffer, at, lengths, _, _), j, k in rows:
+        message = cls.FromString(buffer[at[j] : at[j] + lengths[j]].tobytes())
+        column = 0
+        for f in layout.numeric:
+            value = getattr(getattr(message, f.part), f.leaf)
+            if f.kind == "scalar":
+                numbers = [value]
+            elif f.kind == "rotors":
+                numbers = list(value) if len(value) == 4 else [0.0] * 4
+            else:
+                numbers = [getattr(value, a) for a in ("xyz" if f.kind == "vector" else "wxyz")]
+            values[k, column : column + len(numbers)] = numbers
+            column += len(numbers)
+        for j, f in enumerate(layout.bools):
+            small[k, j] = bool(getattr(getattr(message, f.part), f.leaf))
+        small[k, -1] = message.reference.phase
+        words[k, 0] = message.reference.waypoint
+
+
+def _check_times(log_ns: np.ndarray) -> None:
+    """Samples' times must increase by about one sample period each: a time that goes
+    backwards, repeats or jumps would turn into wrong means, rates and settling times."""
+    if log_ns.size < 2:
+        return
+    step = np.diff(log_ns)
+    back = np.flatnonzero(step <= 0)
+    if back.size:
+        k = int(back[0])
+        raise LogError(f"{SAMPLE_TOPIC}: the times go backwards: the message at "
+                       f"{_at(log_ns[k + 1])} follows one at {_at(log_ns[k])}")
+    period = int(np.partition(step, (step.size - 1) // 2)[(step.size - 1) // 2])
+    jump = np.flatnonzero(step > period + period // 2 + 2)
+    if jump.size:
+        k = int(jump[0])
+        raise LogError(f"{SAMPLE_TOPIC}: the times jump by {step[k] / 1e9:.9g} s after the "
+                       f"message at {_at(log_ns[k])} (the sample period is {period / 1e9:.9g} s)")
+
+
+def _events(gathered: tuple[list, list]) -> tuple[Event, ...]:
+    """The /events messages (foxglove.Log), decoded by `wire.fields`; in time order."""
+    parts, loose = gathered
+    items = list(loose)
+    for chunk, at, lengths, times, _ in parts:
+        items += [(chunk[a : a + n].tobytes(), t) for a, n, t in
+                  zip(at.tolist(), lengths.tolist(), times.tolist(), strict=True)]
+    items.sort(key=lambda item: item[1])
+    events = []
+    for data, log_ns in items:
+        try:
+            fields = wire.fields(data)
+            stamp = wire.fields(fields.get(1, [b""])[-1])
+            stamp_ns = stamp.get(1, [0])[-1] * wire.NS_PER_S + stamp.get(2, [0])[-1]
+            level = fields.get(2, [0])[-1]
+            message = fields.get(3, [b""])[-1].decode()
+            name = fields.get(4, [b""])[-1].decode()
+        except (ValueError, TypeError, AttributeError, UnicodeDecodeError):
+            raise LogError(f"{EVENTS_TOPIC}: the message at {_at(log_ns)} is not a valid "
+                           "foxglove.Log") from None
+        if stamp_ns != log_ns:
+            raise LogError(f"{EVENTS_TOPIC}: the message logged at {_at(log_ns)} has the "
+                           f"timestamp {_at(stamp_ns)} (they must be equal)")
+        events.append(Event(time_s=(log_ns - EPOCH_NS) / 1e9,
+                            level=EVENT_LEVELS[level - 1] if 1 <= level <= 5 else "info",
+                            message=message, name=name))
+    return tuple(events)

@@ -8,14 +8,16 @@ import struct
 import zlib
 from typing import Any, BinaryIO, NamedTuple
 
-from slungcli.log.chunks import MAGIC
-from slungcli.log.schemas import OPTIONAL_TOPICS, READ_TOPICS, LogError
+from slungcli.log.schemas import EVENTS_TOPIC, SAMPLE_TOPIC, LogError
+
+MAGIC = b"\x89MCAP0\r\n"
+# the topics whose messages are kept when a file is read record by record: format 3's and
+# format 2's (reader_json.py)
+KEPT_TOPICS = (SAMPLE_TOPIC, EVENTS_TOPIC, "/load", "/cable", "/quad", "/control", "/reference",
+               "/motors", "/wind", "/measured")
+MAX_METADATA_BYTES = 16 << 20  # a metadata record or attachment larger than this is refused
 
 # ------------------------------------------------------------------------------- reading
-
-
-class _NeedTextError(Exception):
-    """A topic must be decoded by json.loads, but only its templates' text was kept."""
 
 
 class _Wrapped:
@@ -28,8 +30,7 @@ class _Wrapped:
         return None
 
     def __exit__(self, kind: Any, exc: Any, tb: Any) -> bool:
-        if exc is None or isinstance(exc, LogError | _NeedTextError) \
-                or not isinstance(exc, Exception):
+        if exc is None or isinstance(exc, LogError) or not isinstance(exc, Exception):
             return False
         detail = " ".join(str(exc).split()) or type(exc).__name__
         raise LogError(f"{self.what}: {detail[:300]}") from exc
@@ -87,9 +88,11 @@ class _Summary(NamedTuple):
     attachments_at: dict[str, int]  # attachment name -> offset of its record
     metadata_names: tuple[str, ...] = ()  # as the Metadata Index records name them
     # Read by streaming through the file (no usable summary): the attachments' data, and the
-    # messages of READ_TOPICS as (log times, data) per topic. None on the indexed path.
+    # messages of KEPT_TOPICS as (log times, data) per topic. None on the indexed path.
     attachments: dict[str, bytes] | None = None
     messages: dict[str, tuple[list[int], list[bytes]]] | None = None
+    encodings: dict[int, str] | None = None  # channel id -> message encoding
+    schemas: dict[str, bytes] | None = None  # schema name -> data
 
 
 def _records(data: bytes, at: int, end: int):
@@ -103,10 +106,17 @@ def _records(data: bytes, at: int, end: int):
 
 def _parse_summary(data: bytes) -> _Summary:
     topics, chunk_indexes, metadata_at, attachments_at, names = {}, [], [], {}, []
+    encodings, schema_ids, schemas = {}, {}, {}
     for opcode, c in _records(data, 0, len(data)):
-        if opcode == 0x04:  # Channel: id, schema id, topic, ...
+        if opcode == 0x03:  # Schema: id, name, encoding, data
+            sid, name = c.u16(), c.str()
+            c.str()
+            schema_ids[sid] = name
+            schemas[name] = c.take(c.u32())
+        elif opcode == 0x04:  # Channel: id, schema id, topic, message encoding, metadata
             cid, _ = c.u16(), c.u16()
             topics[cid] = c.str()
+            encodings[cid] = c.str()
         elif opcode == 0x08:  # Chunk Index
             c.take(16)  # message start and end time
             start, length = c.u64(), c.u64()
@@ -126,7 +136,12 @@ def _parse_summary(data: bytes) -> _Summary:
             at = c.u64()
             c.take(32)
             attachments_at[c.str()] = at
-    return _Summary(topics, chunk_indexes, metadata_at, attachments_at, tuple(names))
+    if len(set(names)) != len(names):
+        twice = sorted({n for n in names if names.count(n) > 1})
+        raise LogError(f"the log has {names.count(twice[0])} metadata records named "
+                       f"{twice[0]!r}: a slung log has one")
+    return _Summary(topics, chunk_indexes, metadata_at, attachments_at, tuple(names),
+                    encodings=encodings, schemas=schemas)
 
 
 def _stream_file(stream: BinaryIO, messages: bool = True
@@ -136,10 +151,12 @@ def _stream_file(stream: BinaryIO, messages: bool = True
     lacks what the indexed path needs (no summary, no metadata or channel records in it).
     messages: keep the messages of READ_TOPICS (read_run), else only metadata, attachments and
     channels (read_metadata, read_attachment)."""
-    from mcap.records import Attachment, Channel, Message, Metadata
+    from mcap.records import Attachment, Channel, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
 
     topics: dict[int, str] = {}
+    encodings: dict[int, str] = {}
+    schemas: dict[str, bytes] = {}
     metadata: dict[str, dict[str, str]] = {}
     attachments: dict[str, bytes] = {}
     raw: dict[int, tuple[list[int], list[bytes]]] = {}
@@ -148,11 +165,17 @@ def _stream_file(stream: BinaryIO, messages: bool = True
         for record in StreamReader(stream, validate_crcs=True).records:
             if isinstance(record, Channel):
                 topics[record.id] = record.topic
+                encodings[record.id] = record.message_encoding
+            elif isinstance(record, Schema):
+                schemas[record.name] = bytes(record.data)
             elif isinstance(record, Message) and messages:
                 times, datas = raw.setdefault(record.channel_id, ([], []))
                 times.append(record.log_time)
                 datas.append(record.data)
             elif isinstance(record, Metadata):
+                if record.name in metadata:
+                    raise LogError(f"the log has two metadata records named {record.name!r}: "
+                                   "a slung log has one")
                 metadata[record.name] = dict(record.metadata)
             elif isinstance(record, Attachment):
                 attachments[record.name] = bytes(record.data)
@@ -161,11 +184,12 @@ def _stream_file(stream: BinaryIO, messages: bool = True
         if cid not in topics:
             raise LogError(f"corrupt MCAP file: messages of channel {cid}, which has no "
                            "Channel record")
-        if topics[cid] in READ_TOPICS or topics[cid] in OPTIONAL_TOPICS:
+        if topics[cid] in KEPT_TOPICS:
             got = messages.setdefault(topics[cid], ([], []))
             got[0].extend(times)
             got[1].extend(datas)
-    return _Summary(topics, [], [], {}, tuple(metadata), attachments, messages), metadata
+    return _Summary(topics, [], [], {}, tuple(metadata), attachments, messages, encodings,
+                    schemas), metadata
 
 
 def _record_at(stream: BinaryIO, at: int, opcode: int) -> _Cursor:
@@ -175,6 +199,8 @@ def _record_at(stream: BinaryIO, at: int, opcode: int) -> _Cursor:
     if len(head) != 9 or head[0] != opcode:
         raise LogError(f"corrupt MCAP file: no record of opcode {opcode:#04x} at byte {at}")
     (length,) = struct.unpack_from("<Q", head, 1)
+    if length > MAX_METADATA_BYTES:
+        raise LogError(f"corrupt MCAP file: the record at byte {at} declares {length} bytes")
     body = stream.read(length)
     if len(body) != length:
         raise LogError(f"corrupt MCAP file: the record at byte {at} runs past the end")
@@ -206,6 +232,9 @@ def _open(stream: BinaryIO, messages: bool = False
     if summary_start == 0:  # valid, but nothing indexed: read the records one by one
         summary, metadata = _stream_file(stream, messages)
         return stream, summary, _slung_metadata(metadata)
+    if size - summary_start > MAX_METADATA_BYTES * 4:
+        raise LogError(f"corrupt MCAP file: its summary would be {size - summary_start} bytes "
+                       "(a slung log's is a few kB)")
     stream.seek(summary_start)
     covered = stream.read(size - 8 - 4 - summary_start)  # summary, footer up to its CRC
     if summary_crc and zlib.crc32(covered) != summary_crc:

@@ -1,16 +1,31 @@
 """The run record: what one closed-loop run produced, sampled at the log rate.
 
 This is the value that flows from the simulation to the log writer, and from the log reader to
-the analysis. Arrays are float64, one row per logged sample; vectors are (n, 3), the attitude
-quaternion is (n, 4) scalar first [q0, q1, q2, q3] (body to inertial), as everywhere in slung.
-Nothing here reads or writes files.
+the analysis. Its sample arrays are made from the field table (`fields.FIELDS`: one attribute
+per field, float64, one row per logged sample; vectors (n, 3), quaternions (n, 4) scalar first
+[w, x, y, z], body to inertial), plus `time_s`, the reference's phase (`phase_index` into
+`phase_names`) and the run's events, metadata, mission and scene geometry. The per-step extremes
+and the real-flight fields are empty arrays when the run does not carry them. Nothing here reads
+or writes files.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from slungcli.log.fields import (
+    BOOL_FIELDS,
+    EXTREME_FIELDS,
+    FEATURE_FIELDS,
+    FEATURES,
+    FIELDS,
+)
+
+__all__ = ["BOOL_FIELDS", "EVENT_LEVELS", "EXTREME_FIELDS", "FEATURES", "FEATURE_FIELDS",
+           "Event", "RunRecord", "features_of"]
 
 EVENT_LEVELS = ("debug", "info", "warning", "error", "fatal")
 
@@ -25,85 +40,12 @@ class Event:
     name: str = "slung"  # what raised it: "phase", "waypoint", "slack", "tilt", "divergence", ...
 
 
-@dataclass(frozen=True)
-class RunRecord:
-    """One run of `slung sim`, sampled at the log rate (time_s[0] = 0)."""
+def _empty(width: int):
+    return field(default_factory=lambda: np.zeros((0, width) if width else 0))
 
-    time_s: np.ndarray  # (n,)
-    # /load
-    load_position_m: np.ndarray  # (n, 3)
-    load_velocity_mps: np.ndarray  # (n, 3)
-    load_position_error_m: np.ndarray  # (n, 3) load minus reference
-    # /cable
-    cable_direction: np.ndarray  # (n, 3) unit vector r, quadrotor -> load
-    cable_angular_velocity_radps: np.ndarray  # (n, 3) w, perpendicular to r
-    swing_angle_deg: np.ndarray  # (n,) angle between r and -e3
-    tension_n: np.ndarray  # (n,) positive when taut
-    # /quad
-    quad_position_m: np.ndarray  # (n, 3)
-    quad_velocity_mps: np.ndarray  # (n, 3)
-    quad_orientation: np.ndarray  # (n, 4) scalar first
-    body_rate_radps: np.ndarray  # (n, 3)
-    tilt_deg: np.ndarray  # (n,) angle between body z and inertial z
-    # /control
-    force_n: np.ndarray  # (n, 3) commanded f^n
-    saturated_force_n: np.ndarray  # (n, 3) f_sat, eq. (14) corrected
-    thrust_n: np.ndarray  # (n,)
-    torque_nm: np.ndarray  # (n, 3)
-    # /reference
-    reference_position_m: np.ndarray  # (n, 3)
-    reference_velocity_mps: np.ndarray  # (n, 3)
-    reference_acceleration_mps2: np.ndarray  # (n, 3)
-    phase_index: np.ndarray  # (n,) int, index into phase_names
-    phase_names: tuple[str, ...]  # e.g. ("tracking", "hover") or ("waypoint 1", "waypoint 2", ...)
-    # everything else
-    events: tuple[Event, ...] = ()
-    metadata: dict[str, str] = field(default_factory=dict)  # the `slung.run` metadata record
-    mission_yaml: str = ""  # the mission file as given
-    mission_json: str = ""  # the resolved mission, as JSON
-    # geometry for the 3D scene
-    cable_length_m: float = 1.0
-    reference_path_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # polyline
-    waypoints_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # or safety points
-    # extremes over every integration step since the previous sample (sample 0: its own step),
-    # so that short peaks between log samples are not lost; (n,) each, or empty when the run
-    # does not carry them (a format-1 log): `extreme` then falls back to the sampled values
-    tension_min_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    tension_max_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    thrust_min_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    thrust_max_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    torque_max_nm: np.ndarray = field(default_factory=lambda: np.zeros(0))  # |tau|
-    tilt_max_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    swing_angle_max_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    load_speed_max_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    quad_speed_max_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    # Real flight (issue 10): each group is empty (0 rows) when its feature is off, and its
-    # fields (and topic) are then not written. All per sample, "since the previous sample" =
-    # over the integration steps since then (sample 0: its own step).
-    # hybrid cable (mission cable.model "hybrid"): extra /cable fields
-    cable_taut: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n,) 1.0 taut, 0.0
-    cable_distance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))  # |p_q - p_l|
-    cable_slack_s: np.ndarray = field(default_factory=lambda: np.zeros(0))  # time slack
-    cable_slack_starts: np.ndarray = field(default_factory=lambda: np.zeros(0))  # taut->slack
-    cable_snap_impulse_max_ns: np.ndarray = field(default_factory=lambda: np.zeros(0))  # 0: none
-    cable_energy_lost_j: np.ndarray = field(default_factory=lambda: np.zeros(0))  # at snaps
-    # rotors (vehicle.rotors): /motors
-    motor_speed_command_radps: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    motor_speed_radps: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    motor_saturated: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (n,) 1.0/0.0
-    motor_saturated_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    motor_speed_max_radps: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    rotor_thrust_n: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the plant's
-    rotor_torque_nm: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    # wind (environment.wind): /wind, the air velocity (m/s)
-    wind_at_quad_mps: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    wind_at_load_mps: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    # sensors (sensors:): /measured, what the controller saw
-    measured_load_position_m: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    measured_load_velocity_mps: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    measured_cable_direction: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    measured_attitude: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # q0 first
-    measured_body_rate_radps: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+class _RecordMethods:
+    time_s: np.ndarray
 
     @property
     def n_samples(self) -> int:
@@ -121,22 +63,29 @@ class RunRecord:
         return self.phase_names[int(self.phase_index[i])]
 
 
-# The real-flight field groups (issue 10): feature -> {field: width (0: a (n,) array)}. A
-# feature is on when its fields have the record's rows, off when they are all empty.
-FEATURE_FIELDS: dict[str, dict[str, int]] = {
-    "hybrid_cable": {"cable_taut": 0, "cable_distance_m": 0, "cable_slack_s": 0,
-                     "cable_slack_starts": 0, "cable_snap_impulse_max_ns": 0,
-                     "cable_energy_lost_j": 0},
-    "motors": {"motor_speed_command_radps": 4, "motor_speed_radps": 4, "motor_saturated": 0,
-               "motor_saturated_s": 0, "motor_speed_max_radps": 0, "rotor_thrust_n": 0,
-               "rotor_torque_nm": 3},
-    "wind": {"wind_at_quad_mps": 3, "wind_at_load_mps": 3},
-    "measured": {"measured_load_position_m": 3, "measured_load_velocity_mps": 3,
-                 "measured_cable_direction": 3, "measured_attitude": 4,
-                 "measured_body_rate_radps": 3},
-}
-FEATURES = tuple(FEATURE_FIELDS)
-BOOL_FIELDS = ("cable_taut", "motor_saturated")  # 1.0 / 0.0, written as JSON true / false
+_REQUIRED = [(f.attr, np.ndarray) for f in FIELDS if not f.feature and not f.extreme]
+_OPTIONAL = [(f.attr, np.ndarray, _empty(f.width)) for f in FIELDS if f.feature or f.extreme]
+
+RunRecord = dataclasses.make_dataclass(
+    "RunRecord",
+    [("time_s", np.ndarray), *_REQUIRED,
+     ("phase_index", np.ndarray),  # (n,) int, index into phase_names
+     ("phase_names", tuple),  # e.g. ("tracking", "hover") or ("waypoint 1", ..., "hover")
+     ("events", tuple, field(default=())),
+     ("metadata", dict, field(default_factory=dict)),  # the `slung.run` metadata record
+     ("mission_yaml", str, field(default="")),  # the mission file as given
+     ("mission_json", str, field(default="")),  # the resolved mission, as JSON
+     # geometry for the 3D scene
+     ("cable_length_m", float, field(default=1.0)),
+     ("reference_path_m", np.ndarray, field(default_factory=lambda: np.zeros((0, 3)))),
+     ("waypoints_m", np.ndarray, field(default_factory=lambda: np.zeros((0, 3)))),
+     *_OPTIONAL],
+    bases=(_RecordMethods,),
+    frozen=True,
+)
+RunRecord.__module__ = __name__
+RunRecord.__doc__ = ("One run of `slung sim`, sampled at the log rate (time_s[0] = 0): one "
+                     "attribute per field of `slungcli.log.fields.FIELDS`.")
 
 
 def features_of(record: RunRecord) -> tuple[str, ...]:
@@ -145,11 +94,6 @@ def features_of(record: RunRecord) -> tuple[str, ...]:
     return tuple(name for name, fields in FEATURE_FIELDS.items()
                  if np.asarray(getattr(record, next(iter(fields)))).shape[0] > 0)
 
-
-# the per-step extremes, in the order of the kernel's `log_extremes` columns
-EXTREME_FIELDS = ("tension_min_n", "tension_max_n", "thrust_min_n", "thrust_max_n",
-                  "torque_max_nm", "tilt_max_deg", "swing_angle_max_deg", "load_speed_max_mps",
-                  "quad_speed_max_mps")
 
 _SAMPLED = {
     "tension_min_n": lambda r: r.tension_n,
@@ -162,3 +106,5 @@ _SAMPLED = {
     "load_speed_max_mps": lambda r: np.linalg.norm(r.load_velocity_mps, axis=1),
     "quad_speed_max_mps": lambda r: np.linalg.norm(r.quad_velocity_mps, axis=1),
 }
+assert set(_SAMPLED) == set(EXTREME_FIELDS)
+assert tuple(FEATURE_FIELDS) == FEATURES

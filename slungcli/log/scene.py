@@ -1,28 +1,11 @@
-"""The 3D scene of a log (Foxglove `SceneUpdate`): the quadrotor, rotors, load sphere, cable,
-and the reference path simplified for the viewer.
+"""The 3D scene's geometry: the quadrotor, rotors, load sphere, cable, wind arrow, and the
+reference path simplified for the viewer (display only: the exact values are on /sample).
+`visual.py` turns it into Foxglove messages.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-
-
-# The values a scene entity or message template leaves open, filled in per sample (the
-# message templates, templates.py, use them too).
-class _Slot:
-    """A number (or the timestamp, or the phase string) filled in per sample."""
-
-    __slots__ = ("index",)
-
-    def __init__(self, index: int) -> None:
-        self.index = index
-
-
-_TS = _Slot(-1)  # the sample's {sec, nsec}
-_PHASE = _Slot(-2)  # the sample's phase, a JSON string
-
 
 # Scene geometry (m). Arm span: rotor centres 0.5 m apart across the diagonal.
 ARM_SPAN_M = 0.5
@@ -36,36 +19,6 @@ POINT_RADIUS_M = 0.06
 # The scene's copy of the reference path (see _scene_path).
 SCENE_PATH_TOLERANCE_M = 0.01
 MAX_SCENE_PATH_POINTS = 200
-
-
-def _xyz(p: Any) -> dict:
-    return {"x": float(p[0]), "y": float(p[1]), "z": float(p[2])}
-
-
-_IDENTITY_Q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
-_IDENTITY_POSE = {"position": _xyz((0, 0, 0)), "orientation": _IDENTITY_Q}
-
-
-def _color(r: float, g: float, b: float, a: float = 1.0) -> dict:
-    return {"r": r, "g": g, "b": b, "a": a}
-
-
-def _entity(frame_id: str, entity_id: str, frame_locked: bool, **primitives: list) -> dict:
-    entity = {
-        "timestamp": _TS, "frame_id": frame_id, "id": entity_id,
-        "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": frame_locked, "metadata": [],
-        "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
-        "triangles": [], "texts": [], "models": [],
-    }
-    entity.update(primitives)
-    return entity
-
-
-def _line(points: list, thickness: float, color: dict) -> dict:
-    return {
-        "type": 0, "pose": _IDENTITY_POSE, "thickness": thickness, "scale_invariant": False,
-        "points": points, "color": color, "colors": [], "indices": [],
-    }
 
 
 def _simplify(path: np.ndarray, tolerance_m: float) -> np.ndarray:
@@ -109,48 +62,6 @@ def _scene_path(path: np.ndarray) -> np.ndarray:
     return np.round(path, 3)
 
 
-def _static_scene(reference_path_m: Any, waypoints_m: Any) -> dict:
-    """The /scene/static message (timestamp slot only): everything that does not move in its
-    frame, each entity frame-locked with lifetime 0, so that the latest one before any time
-    draws the whole vehicle and course (Foxglove backfills the last message per topic)."""
-    r = ARM_SPAN_M / 2 / np.sqrt(2.0)  # rotor centre offset along x and y ("x" configuration)
-    rotor_z = BODY_SIZE_M[2] / 2 + ROTOR_THICKNESS_M / 2
-    rotors = [
-        {
-            "pose": {"position": _xyz((sx * r, sy * r, rotor_z)), "orientation": _IDENTITY_Q},
-            "size": _xyz((ROTOR_DIAMETER_M, ROTOR_DIAMETER_M, ROTOR_THICKNESS_M)),
-            "bottom_scale": 1.0, "top_scale": 1.0,
-            "color": _color(0.85, 0.2, 0.2, 0.8) if sx > 0 else _color(0.2, 0.4, 0.9, 0.8),
-        }
-        for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))
-    ]
-    body = {"pose": _IDENTITY_POSE, "size": _xyz(BODY_SIZE_M), "color": _color(0.15, 0.15, 0.15)}
-    d = 2 * LOAD_RADIUS_M
-    load_sphere = {"pose": _IDENTITY_POSE, "size": _xyz((d, d, d)), "color": _color(0.95, 0.6, 0.1)}
-    path = _scene_path(np.asarray(reference_path_m, dtype=np.float64).reshape(-1, 3))
-    path_lines = (
-        [_line([_xyz(p) for p in path], PATH_THICKNESS_M, _color(0.2, 0.8, 0.3, 0.8))]
-        if path.shape[0] >= 2
-        else []
-    )
-    points = [
-        {
-            "pose": {"position": _xyz(np.round(p, 3)), "orientation": _IDENTITY_Q},
-            "size": _xyz((2 * POINT_RADIUS_M,) * 3),
-            "color": _color(0.6, 0.2, 0.8, 0.9),
-        }
-        for p in np.asarray(waypoints_m, dtype=np.float64).reshape(-1, 3)
-    ]
-    return {
-        "deletions": [],
-        "entities": [
-            _entity("quad", "quadrotor", True, cubes=[body], cylinders=rotors),
-            _entity("load", "load", True, spheres=[load_sphere]),
-            _entity("world", "reference", True, lines=path_lines, spheres=points),
-        ],
-    }
-
-
 # ----------------------------------------------------------------- real flight (issue 10)
 # Display geometry of the hybrid cable and the wind, per sample (the values are data for the
 # viewer only: the exact values are on /cable and /wind).
@@ -164,12 +75,6 @@ WIND_SHAFT_DIAMETER_M = 0.02
 WIND_HEAD_LENGTH_M = 0.08
 WIND_HEAD_DIAMETER_M = 0.05
 WIND_COLOR = (0.2, 0.55, 0.95, 0.9)
-
-
-class _BoolSlot(_Slot):
-    """A column written as JSON true (non-zero) or false (zero)."""
-
-    __slots__ = ()
 
 
 def cable_polyline(quad_p: np.ndarray, load_p: np.ndarray, taut: np.ndarray,

@@ -180,6 +180,28 @@ def _check_log_rate(d: _Draft) -> None:
                      f"sim.log_rate_hz {_fmt_num(rate)} Hz)")
 
 
+DEFAULT_VISUAL_RATE_HZ = 25.0
+
+
+def visual_stride(log_rate_hz: float, visual_rate_hz: float | None) -> int:
+    """Log samples per /tf and /scene message: log rate / display rate (the display rate's
+    default: the largest rate up to DEFAULT_VISUAL_RATE_HZ that divides the log rate)."""
+    if visual_rate_hz is None:
+        return max(1, math.ceil(log_rate_hz / DEFAULT_VISUAL_RATE_HZ - 1e-9))
+    return max(1, round(log_rate_hz / visual_rate_hz))
+
+
+def _check_visual_rate(d: _Draft) -> None:
+    rate, log = d.sim.get("visual_rate_hz"), d.sim["log_rate_hz"]
+    if rate is None:
+        return
+    ratio = log / rate
+    if rate > log * (1 + 1e-9) or abs(ratio - round(ratio)) > 1e-6 * ratio:
+        raise d.fail("sim.visual_rate_hz", f"must be at most sim.log_rate_hz "
+                     f"({_fmt_num(log)} Hz) and divide it (a whole number of samples per "
+                     f"displayed one), got {_fmt_num(rate)} Hz")
+
+
 def _check_controller_rate(d: _Draft) -> None:
     rate, dt = d.controller.rate_hz, d.sim["dt_s"]
     if rate is None:
@@ -370,6 +392,8 @@ OTHER_CHECKS: tuple[Check, ...] = (  # in the order they run
      "of steps per logged sample)", _check_log_rate),
     ("`controller.rate_hz` is at most the step rate 1 / `sim.dt_s` and divides it (a whole "
      "number of steps per controller update)", _check_controller_rate),
+    ("`sim.visual_rate_hz` is at most `sim.log_rate_hz` and divides it (a whole number of "
+     "samples per displayed one)", _check_visual_rate),
     (f"`sensors.delay_s` is a whole number of `sim.dt_s` steps, at most "
      f"{_fmt_num(MAX_DELAY_STEPS)}", _check_sensor_delay),
     ("`vehicle.rotors`: `min_speed_radps` below `max_speed_radps`; with the rk4 integrator, "

@@ -349,6 +349,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
                     range=Range(1e-6, 0.1, "s")),
         "log_rate_hz": Key("number", "log rate, Hz", default=100.0, rule="positive",
                            range=Range(1e-3, 1e6, "Hz")),
+        "visual_rate_hz": Key("number", "display rate of the 3D view's /tf and /scene, Hz (at "
+                              "most the log rate and dividing it; default: the largest such "
+                              "rate up to 25 Hz)", rule="positive",
+                              range=Range(1e-3, 1e6, "Hz")),
         "integrator": Key("string", "rk4 (fixed step, controller held over the step) or dop853 "
                           "(reference: the same held control, 8th order to 1e-12 between "
                           "updates)", default="rk4", choices=("rk4", "dop853")),

@@ -182,6 +182,7 @@ class SimSettings:
     duration_s: float
     dt_s: float = 0.001
     log_rate_hz: float = 100.0
+    visual_rate_hz: float | None = None  # None: the largest rate up to 25 Hz dividing the log's
     integrator: str = "rk4"
     seed: int = 0
     allow_load_above: bool = False

@@ -106,7 +106,12 @@ def _run_chunks(setup: _Setup, chunk_steps: int, progress: Callable[[float], Non
 
 
 def _by_time(events: list[Event]) -> list[Event]:
-    return sorted(events, key=lambda e: e.time_s)
+    """In time order, each time in whole nanoseconds as the log keeps it (so that a run's
+    events read back from its log are these, bit for bit)."""
+    import dataclasses
+
+    return sorted((dataclasses.replace(e, time_s=round(e.time_s * 1e9) / 1e9)
+                   for e in events), key=lambda e: e.time_s)
 
 
 def _run_rk4(setup: _Setup, chunk_steps: int, progress: Callable[[float], None] | None,
@@ -241,7 +246,8 @@ def simulate_to_file(mission: Mission, path: str | Path,
     events: list[Event] = []
     with atomic_output(path) as handle:
         writer = LogWriter(handle, setup.phase_names, setup.path_pts, setup.marks,
-                           setup.cable_length_m, features=setup.features())
+                           setup.cable_length_m, features=setup.features(),
+                           visual_stride=setup.visual_stride)
         try:
             for samples, chunk_events in _run_chunks(setup, chunk_steps, progress, outcome):
                 writer.add(setup.record(*samples) if samples else None, chunk_events)

@@ -1,10 +1,8 @@
-"""The compiled extension (sim/_ckernel.c, log/_cjson.c, log/_ccrc.c) through ctypes.
+"""The compiled extension (sim/_ckernel.c) through ctypes.
 
-`rk4_run` has the signature of `simulate.rk4_run`; which implementation runs is decided once:
+`rk4_run` has the signature of `sim.rk4.rk4_run`; which implementation runs is decided once:
 the C library when it was built at install time, unless SLUNG_PURE_PYTHON=1. Both give the same
-numbers (tests/test_simulate.py); the C one is ~1000x faster. The log's renderer, number
-scanner, chunk cutter and CRC-32 are here too; runlog falls back to Python (json, numpy, zlib)
-when COMPILED is False.
+numbers (tests/test_simulate.py); the C one is ~1000x faster.
 """
 
 from __future__ import annotations
@@ -59,40 +57,11 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.slung_control.argtypes = [_double_p, _double_p, _double_p, _double_p]
     lib.slung_plant_derivative.restype = None
     lib.slung_plant_derivative.argtypes = [_double_p, dbl, dbl, dbl, dbl, _double_p, _double_p]
-    # message bytes are passed by address (bytes, bytearray or uint8 array: see _addr)
-    ptr = ctypes.c_void_p
-    lib.slung_scan_messages.restype = i64
-    lib.slung_scan_messages.argtypes = [ptr, _int64_p, _int64_p, i64, i64, _double_p,
-                                        _int64_p]
-    lib.slung_match_strings.restype = i64
-    lib.slung_match_strings.argtypes = [ptr, _int64_p, _int64_p, i64, ctypes.c_char_p, i64,
-                                        ctypes.c_char_p, _int64_p, i64, _int64_p, _int64_p,
-                                        _int64_p]
-    lib.slung_same_layout.restype = ctypes.c_int
-    lib.slung_same_layout.argtypes = [ptr, i64, i64, ptr, i64, i64]
-    lib.slung_count_numbers.restype = i64
-    lib.slung_count_numbers.argtypes = [ptr, i64, i64]
-    lib.slung_crc32_available.restype = ctypes.c_int
-    lib.slung_crc32_available.argtypes = []
-    lib.slung_crc32.restype = ctypes.c_uint32
-    lib.slung_crc32.argtypes = [ptr, ctypes.c_size_t, ctypes.c_uint32]
-    lib.slung_take_chunk.restype = None
-    lib.slung_take_chunk.argtypes = [ptr, i64, ctypes.c_char_p, _int64_p, i64, _int64_p,
-                                     _int64_p, _double_p, i64, ptr, i64]
-    u8 = ctypes.POINTER(ctypes.c_uint8)
-    lib.slung_render.restype = i64
-    lib.slung_render.argtypes = [_double_p, i64, _int64_p, _int64_p, _int64_p, _int64_p, u8,
-                                 _int64_p, u8, _int64_p, _int64_p, _int64_p, _int64_p,
-                                 _int64_p, i64, u8, _int64_p, _int64_p, u8, _double_p, i64, i64,
-                                 i64, i64, u8, u8, _int64_p]
     return lib
 
 
 _LIB, _WHY_NOT = _load()
 COMPILED = _LIB is not None
-# the compiled CRC-32 folds with carry-less multiplication (x86-64 with PCLMULQDQ) ~3x faster
-# than zlib's; elsewhere zlib.crc32 is the one to use
-FAST_CRC32 = COMPILED and bool(_LIB.slung_crc32_available())
 
 
 def kernel_description() -> str:
@@ -116,14 +85,6 @@ def _i(a: np.ndarray, what: str = "array"):
     return a.ctypes.data_as(_int64_p)
 
 
-def _u8(a: np.ndarray, what: str = "array"):
-    _check_array(a, np.uint8, what)
-    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_uint8))
-
-
-# Every integer handed to C is checked here, the last guard before a C loop indexes with it
-# (the mission loader validates the ranges users give). Steps and counts also pass through
-# doubles (event rows, t = i dt), exact only below 2**53.
 MAX_EXACT_INT = 2**53
 # the vector sizes of model.py (N_STATE, N_PARAMS) and control.py (N_CONTROL)
 _N_STATE, _N_CONTROL, _N_PARAMS, _N_REF, _N_EXTREMES, _N_CARRY = 19, 10, 19, 9, 9, 8
@@ -148,125 +109,6 @@ def _shape(name: str, a: Any, dtype: type, shape: tuple[int | None, ...]) -> np.
         wanted = ", ".join("n" if n is None else str(n) for n in shape)
         raise ValueError(f"kernel: {name} must have shape ({wanted}), got {a.shape}")
     return a
-
-
-def _span(name: str, start: Any, end: Any, size: int) -> tuple[int, int]:
-    """0 <= start <= end <= size."""
-    end = _int(f"{name} end", end, 0, size)
-    return _int(f"{name} start", start, 0, end), end
-
-
-def _spans(name: str, starts: np.ndarray, ends: np.ndarray, size: int) -> int:
-    """Message spans starts[k] .. ends[k] within a buffer of `size` bytes; their count."""
-    _shape(f"{name} starts", starts, np.int64, (None,))
-    _shape(f"{name} ends", ends, np.int64, (starts.shape[0],))
-    if starts.shape[0] and not (starts.min() >= 0 and ends.max() <= size
-                                and bool(np.all(starts <= ends))):
-        raise ValueError(f"kernel: {name} spans must lie within the {size} bytes given")
-    return starts.shape[0]
-
-
-def _addr(data: Any) -> tuple[int, np.ndarray]:
-    """The address of a bytes-like object's bytes, and the array that keeps it alive."""
-    view = np.frombuffer(data, dtype=np.uint8)
-    return view.ctypes.data, view
-
-
-def scan_messages(data: Any, starts: np.ndarray, ends: np.ndarray, per_message: int,
-                  out: np.ndarray) -> int:
-    """The numbers of messages data[starts[k]:ends[k]] into out (n, per_message); -1 when each
-    had exactly per_message numbers, else the first message that did not."""
-    address, keep = _addr(data)
-    n = _spans("scan_messages", starts, ends, keep.shape[0])
-    per_message = _int("per_message", per_message)
-    _check_array(out, np.float64, "out")
-    if out.size < n * per_message:
-        raise ValueError(f"kernel: out holds {out.size} numbers, {n} x {per_message} needed")
-    return _LIB.slung_scan_messages(address, _i(starts), _i(ends), n, per_message, _d(out), None)
-
-
-def match_strings(data: Any, starts: np.ndarray, ends: np.ndarray, key: str,
-                  candidates: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The JSON string value of `key` in each message data[starts[k]:ends[k]] as an index into
-    `candidates` (JSON texts, quotes included), -1 where it is none of them, with where each
-    value lies (quotes included); None if a message has no such string."""
-    n = _spans("match_strings", starts, ends, np.frombuffer(data, dtype=np.uint8).shape[0])
-    code = np.empty(n, np.int64)
-    value_start, value_end = np.empty(n, np.int64), np.empty(n, np.int64)
-    raw = key.encode()
-    cand_off = np.concatenate([[0], np.cumsum([len(c) for c in candidates])]).astype(np.int64)
-    address, _keep = _addr(data)
-    bad = _LIB.slung_match_strings(address, _i(starts), _i(ends), n, raw, len(raw),
-                                   b"".join(candidates), _i(cand_off), len(candidates), _i(code),
-                                   _i(value_start), _i(value_end))
-    return (code, value_start, value_end) if bad < 0 else None
-
-
-def same_layout(a: Any, a_start: int, a_end: int, b: Any, b_start: int, b_end: int) -> bool:
-    """Whether messages a[a_start:a_end] and b[b_start:b_end] have the same text but for their
-    numbers and string values (the same keys in the same order)."""
-    address_a, keep_a = _addr(a)
-    address_b, keep_b = _addr(b)
-    a_start, a_end = _span("same_layout a", a_start, a_end, keep_a.shape[0])
-    b_start, b_end = _span("same_layout b", b_start, b_end, keep_b.shape[0])
-    return bool(_LIB.slung_same_layout(address_a, a_start, a_end, address_b, b_start, b_end))
-
-
-def count_numbers(data: Any, start: int, end: int) -> int:
-    """How many numbers data[start:end] holds, as scan_messages counts them."""
-    address, keep = _addr(data)
-    start, end = _span("count_numbers", start, end, keep.shape[0])
-    return _LIB.slung_count_numbers(address, start, end)
-
-
-def crc32(data: Any, crc: int = 0) -> int:
-    """zlib.crc32(data, crc), compiled (check FAST_CRC32 first)."""
-    crc = _int("crc", crc, 0, 2**32 - 1)
-    address, view = _addr(data)
-    return _LIB.slung_crc32(address, view.shape[0], crc)
-
-
-def take_chunk(chunk: np.ndarray, index: bytes, plan: np.ndarray, numbers: np.ndarray,
-               gathered: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """slung_take_chunk (see _cjson.c): the messages of several channels of one decompressed
-    chunk, located by their Message Index entries in `index`, checked, their numbers scanned
-    into `numbers` and their data copied into `gathered`. Returns (positions, status)."""
-    for buffer in (chunk, gathered):
-        assert buffer.dtype == np.uint8 and buffer.flags.c_contiguous
-    plan = np.ascontiguousarray(plan, dtype=np.int64)
-    if plan.ndim != 2 or plan.shape[0] == 0 or plan.min() < 0 or plan.max() >= MAX_EXACT_INT:
-        raise ValueError(f"kernel: take_chunk plan must be rows of counts and offsets in "
-                         f"0 .. 2**53, got shape {plan.shape}")
-    _check_array(numbers, np.float64, "numbers")
-    positions = np.empty(4 * int(plan[:, 1].sum()), np.int64)
-    status = np.empty(3 * plan.shape[0], np.int64)
-    _LIB.slung_take_chunk(chunk.ctypes.data, chunk.shape[0], index, _i(plan), plan.shape[0],
-                          _i(positions), _i(status), _d(numbers), numbers.shape[0],
-                          gathered.ctypes.data, gathered.shape[0])
-    return positions, status
-
-
-def render(values, ts_sec, ts_nsec, log_ns, phase, str_blob, str_off, const_blob, piece_off,
-           piece_len, piece_slot, chan_piece, chan_id, ev_blob, ev_off, ev_before, stamp, p10,
-           i0, i1, e0, e1, scratch, out, msg_off) -> int:
-    """_jsonfmt.render, compiled (the caller checks COMPILED first)."""
-    values = np.ascontiguousarray(values, dtype=np.float64)
-    if values.ndim != 2:
-        raise ValueError(f"kernel: render values must be 2-D, got shape {values.shape}")
-    i0, i1 = _span("render samples", i0, i1, values.shape[0])
-    e0, e1 = _span("render events", e0, e1, max(0, ev_off.shape[0] - 1))
-    for name, array in (("ts_sec", ts_sec), ("ts_nsec", ts_nsec), ("log_ns", log_ns),
-                        ("phase", phase)):
-        if array.shape[0] < i1:
-            raise ValueError(f"kernel: render {name} has {array.shape[0]} entries, {i1} needed")
-    if ev_before.shape[0] < e1:
-        raise ValueError(f"kernel: render ev_before has {ev_before.shape[0]} entries, {e1} needed")
-    return _LIB.slung_render(
-        _d(values), values.shape[1], _i(ts_sec), _i(ts_nsec), _i(log_ns), _i(phase),
-        _u8(str_blob), _i(str_off), _u8(const_blob), _i(piece_off), _i(piece_len),
-        _i(piece_slot), _i(chan_piece), _i(chan_id), chan_id.shape[0], _u8(ev_blob),
-        _i(ev_off), _i(ev_before), _u8(stamp), _d(p10), i0, i1, e0, e1, _u8(scratch),
-        _u8(out), _i(msg_off))
 
 
 def rk4_run(x, p, dt, step_start, step_end, n_steps, log_every, mode, ref_table, tolerances,

@@ -15,6 +15,7 @@ import numpy as np
 from slungcli import __version__
 from slungcli.log.record import EXTREME_FIELDS, FEATURES, Event, RunRecord
 from slungcli.mission import HoverReference, Mission, MissionError, WaypointsReference
+from slungcli.mission.checks import visual_stride
 from slungcli.sim import kernel
 from slungcli.sim.events import _EventMessages
 from slungcli.sim.flight import (
@@ -150,6 +151,7 @@ class _Setup:
         sim = mission.sim
         self.mission = mission
         self.stride = log_stride(mission)
+        self.visual_stride = visual_stride(sim.log_rate_hz, sim.visual_rate_hz)
         self.n_steps = n_steps_of(mission)
         self.dt = sim.dt_s
         self.p = parameters(mission.vehicle, mission.controller).vector
@@ -203,6 +205,7 @@ class _Setup:
             "integrator": sim.integrator,
             "dt_s": repr(self.dt),
             "log_rate_hz": repr(sim.log_rate_hz),
+            "visual_rate_hz": repr(sim.log_rate_hz / self.visual_stride),
             "duration_s": repr(sim.duration_s),
             "simulated_s": repr(simulated_s),
             "seed": str(sim.seed),
@@ -218,7 +221,8 @@ class _Setup:
         """The RunRecord of samples k0, k0 + 1, ... (every value elementwise: a record made
         piece by piece has the same numbers as one made at once)."""
         n = log_x.shape[0]
-        time_s = np.arange(k0, k0 + n) * (self.stride * self.dt)
+        # in whole nanoseconds, as the log keeps time (so a log gives back these very times)
+        time_s = np.rint(np.arange(k0, k0 + n) * (self.stride * self.dt * 1e9)) / 1e9
         if self.traj is not None:
             log_phase = (time_s >= self.traj.duration_s).astype(np.int64)
         l = self.cable_length_m

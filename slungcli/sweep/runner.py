@@ -3,9 +3,8 @@ check), its metrics and verdict, one row of the results table.
 
 sim mode: `Mission.with_values` (the varied keys, `sim.seed`, the sweep's criteria as the
 mission's `criteria.<metric>.max|min`, so that `slung analyze` of the run's log gives the same
-verdict) -> `sim.closed_loop.simulate` in memory (no log unless asked) -> the record with the
-values its log would hold (`logvalues.logged_record`: what `slung analyze` of the written log
-reads, without writing it) -> `api.analyses.evaluate_record`, the code of `slung analyze`.
+verdict) -> `sim.closed_loop.simulate` in memory (no log unless asked) -> the record (the very
+numbers its log would hold) -> `api.analyses.evaluate_record`, the code of `slung analyze`.
 
 check mode: `sim.stability.check_hover` only; the metrics `stability.*` and the verdict over
 them (status "ok"; the default stability limit unless the criteria set one).
@@ -101,7 +100,6 @@ def execute(spec: SweepSpec, task: Task, logs_dir: str | None = None) -> dict[st
 def _sim(spec: SweepSpec, mission: Mission, task: Task, logs_dir: str | None):
     from slungcli.api.analyses import evaluate_record
     from slungcli.sim import closed_loop
-    from slungcli.sweep.logvalues import logged_record
 
     result = closed_loop.simulate(mission, mission_yaml=mission.yaml_text)
     if logs_dir is not None:
@@ -110,7 +108,7 @@ def _sim(spec: SweepSpec, mission: Mission, task: Task, logs_dir: str | None):
 
         with atomic_output(Path(logs_dir) / log_name(task.index, spec.runs)) as handle:
             handle.write(encode_run(result.record))
-    analysis = evaluate_record(logged_record(result.record), f"run {task.index}")
+    analysis = evaluate_record(result.record, f"run {task.index}")
     return (dict(analysis.metrics), analysis.passed, _failed(analysis.results),
             result.record.metadata.get("status", "unknown"))
 
@@ -194,8 +192,7 @@ def init_worker(spec: SweepSpec, logs_dir: str | None) -> None:
     _WORKER["spec"], _WORKER["logs"] = spec, logs_dir
     import slungcli.api.analyses
     import slungcli.sim.closed_loop
-    import slungcli.sim.stability
-    import slungcli.sweep.logvalues  # noqa: F401
+    import slungcli.sim.stability  # noqa: F401
 
 
 def run_batch(batch: list[Task], spec: SweepSpec | None = None,
