@@ -97,8 +97,72 @@ def read_run(stream: BinaryIO, topics: Iterable[str] | None = None,
             if notes is not None:
                 notes.append(f"a format-{log_format} log (JSON messages): read through the "
                              "plain mcap and json path, slower than format 3")
-            return read_json_run(stream, summary, metadata, wanted)
-        return _rebuild(stream, summary, metadata, wanted)
+            record = read_json_run(stream, summary, metadata, wanted)
+        else:
+            record = _rebuild(stream, summary, metadata, wanted)
+    check_run(record, SAMPLE_TOPIC in wanted or log_format != LOG_FORMAT)
+    return record
+
+
+# the `slung.run` metadata every slung log has, and must have readable: a verdict rests on it
+_NUMBERS = ("dt_s", "log_rate_hz", "duration_s", "simulated_s")
+_STABILITY = ("stability_max_real_part_1ps", "stability_swing_frequency_radps",
+              "stability_swing_damping_ratio")
+STABLE_MARGIN_1PS = 1e-7  # as stability.STABLE_MARGIN: real parts above -margin are not stable
+
+
+def _metadata_number(metadata: dict[str, str], key: str) -> float:
+    text = metadata.get(key)
+    if text is None:
+        raise LogError(f"not a complete slung run log: its slung.run metadata lacks {key}")
+    try:
+        value = float(text) if len(text) <= 40 else float("nan")
+    except ValueError:
+        value = float("nan")
+    if not np.isfinite(value):
+        raise LogError(f"slung.run {key} is {text[:40]!r}: it must be a finite number")
+    return value
+
+
+def check_run(record: RunRecord, samples: bool = True) -> None:
+    """What makes a log a slung run's, checked before any verdict is drawn from it: the
+    mission it flew (attachment mission.json, a JSON object), readable run metadata (status,
+    times and rates, the hover stability result, consistent with itself) and, when the samples
+    were read, as many as the simulated time and the log rate give."""
+    try:
+        mission = json.loads(record.mission_json) if record.mission_json else None
+    except ValueError:
+        mission = None
+    if not isinstance(mission, dict):
+        raise LogError("not a slung run log: it lacks the mission it flew (attachment "
+                       "mission.json, a JSON object)")
+    metadata = record.metadata
+    if metadata.get("status") not in ("ok", "diverged", "crashed"):
+        raise LogError(f"slung.run status is {str(metadata.get('status'))[:40]!r}: it must be "
+                       "ok, diverged or crashed")
+    values = {key: _metadata_number(metadata, key) for key in (*_NUMBERS, *_STABILITY)}
+    stable = metadata.get("stability_stable")
+    if stable not in ("true", "false"):
+        raise LogError(f"slung.run stability_stable is {str(stable)[:40]!r}: it must be true or "
+                       "false")
+    if (stable == "true") != (values["stability_max_real_part_1ps"] < -STABLE_MARGIN_1PS):
+        raise LogError(f"slung.run stability_stable {stable} contradicts "
+                       f"stability_max_real_part_1ps {values['stability_max_real_part_1ps']!r}")
+    if min(values["dt_s"], values["log_rate_hz"], values["duration_s"]) <= 0 \
+            or values["simulated_s"] < 0 or values["simulated_s"] > values["duration_s"] * (
+                1 + 1e-9):
+        raise LogError("slung.run dt_s, log_rate_hz, duration_s and simulated_s must be "
+                       "positive, simulated_s at most duration_s")
+    if metadata["status"] == "ok" and values["simulated_s"] < values["duration_s"] - \
+            values["dt_s"] * (1 + 1e-6):
+        raise LogError(f"slung.run says the run completed (status ok) but simulated "
+                       f"{values['simulated_s']:g} s of its {values['duration_s']:g} s")
+    if samples:
+        needed = int(np.floor(values["simulated_s"] * values["log_rate_hz"] + 1e-6)) + 1
+        if record.n_samples < needed:
+            raise LogError(f"the log has {record.n_samples} samples, but its run simulated "
+                           f"{values['simulated_s']:g} s at {values['log_rate_hz']:g} Hz: "
+                           f"{needed} samples (cut short?)")
 
 
 def _scene_values(scene: dict[str, str]) -> dict[str, Any]:
@@ -218,10 +282,16 @@ def _gather(stream: BinaryIO, summary: _Summary, channels: dict[int, str], layou
             ) -> dict[str, tuple[list, list]]:
     """Per topic: [(chunk, data offsets, lengths, log times, /sample decoded with `layout` or
     None)] in chunk order, or for a file read record by record [(data, log time)]."""
-    if summary.messages is not None:
-        return {topic: ([], list(zip(*summary.messages.get(topic, ([], [])), strict=True)))
-                for topic in channels.values()}
     chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    if summary.messages is None and (not chunks or any(not c.message_index_offsets
+                                                       for c in chunks)):
+        # messages outside chunks, or chunks without message indexes: read record by record
+        from slungcli.log.reader_summary import _stream_file
+
+        summary, _ = _stream_file(stream, messages=True)
+    if summary.messages is not None:
+        return {topic: ([], [(data, t) for t, data in zip(
+            *summary.messages.get(topic, ([], [])), strict=True)]) for topic in channels.values()}
     file_size = stream.seek(0, 2)
     lock = threading.Lock()
 
@@ -239,9 +309,6 @@ def _gather(stream: BinaryIO, summary: _Summary, channels: dict[int, str], layou
             out.append((channels[cid], chunk, *cut, decoded))
         return out
 
-    if any(not c.message_index_offsets for c in chunks):
-        raise LogError("the log's chunks have no message indexes (slung writes them): cannot "
-                       "read it")
     result: dict[str, tuple[list, list]] = {topic: ([], []) for topic in channels.values()}
     for parts in _map_on_two_threads(one, chunks):
         for topic, *part in parts:
@@ -404,8 +471,14 @@ def _decode_generic(summary: _Summary, layout: Any, rows: list, values: np.ndarr
     for fd in descriptor_pb2.FileDescriptorSet.FromString(schema).file:
         pool.Add(fd)
     cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("slung.Sample"))
-    for (buffer, at, lengths, _, _), j, k in rows:
+    for (buffer, at, lengths, times, _), j, k in rows:
         message = cls.FromString(buffer[at[j] : at[j] + lengths[j]].tobytes())
+        stamp = message.timestamp
+        if not 0 <= stamp.nanos < wire.NS_PER_S or \
+                stamp.seconds * wire.NS_PER_S + stamp.nanos != times[j]:
+            raise LogError(f"{SAMPLE_TOPIC}: the message logged at {_at(times[j])} has the "
+                           f"timestamp {{seconds: {stamp.seconds}, nanos: {stamp.nanos}}} (they "
+                           "must be equal)")
         column = 0
         for f in layout.numeric:
             value = getattr(getattr(message, f.part), f.leaf)

@@ -190,6 +190,7 @@ def split_numbers(layout: SampleLayout, values: np.ndarray) -> dict[str, np.ndar
     for f in layout.numeric:
         width = f.width or 1
         block = values[:, at : at + width]
-        out[f.attr] = block if f.width else block[:, 0]
+        # (n,) columns of the reader's field-major numbers are contiguous as they are
+        out[f.attr] = np.ascontiguousarray(block) if f.width else block[:, 0]
         at += width
     return out
