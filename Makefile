@@ -4,7 +4,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT := out
 
-.PHONY: install demo test lint bench clean
+.PHONY: install demo test lint bench docs docs-reference clean
 
 $(STAMP): pyproject.toml setup.py slungcli/sim/_ckernel.c slungcli/log/_cjson.c slungcli/log/_ccrc.c slungcli/slung_api.h slungcli/sim/_crotors.h slungcli/sim/_cwind.h slungcli/sim/_cflight.h
 	python3 -m venv $(VENV)
@@ -33,5 +33,13 @@ bench: install
 	$(BIN)/python -m compileall -q slungcli
 	$(BIN)/python bench/run.py
 
+# the documentation site (MkDocs, mkdocs-material) into site/, as the tests build it
+docs: install
+	$(BIN)/mkdocs build --strict -d site
+
+# the mission key reference in docs/missions.md, regenerated from the schema
+docs-reference: install
+	$(BIN)/python -c 'from slungcli.mission.reference_doc import write_reference; write_reference("docs/missions.md")'
+
 clean:
-	rm -rf $(VENV) $(OUT) build *.egg-info
+	rm -rf $(VENV) $(OUT) build site *.egg-info

@@ -5,7 +5,7 @@ allowed)``. The loader never lets a YAML or Python exception through.
 
 The reference of each key (type, unit, default, allowed range) lives in `SCHEMA` below, and every
 check that involves more than one key lives in `OTHER_CHECKS` (and the warnings in `WARNINGS`), so
-the checks, the defaults and `slung mission --schema` (the README's reference) come from one place.
+the checks, the defaults and `slung mission --schema` (docs/missions.md) come from one place.
 
 Hostile files are refused before they can cost anything: only regular files of at most 1 MiB are
 read (a FIFO or a device is never opened for reading), YAML aliases may not expand the document
