@@ -1,0 +1,186 @@
+"""The documentation: the site builds with `mkdocs build --strict`, and every example in the
+README and in docs/ runs as written (issue 17, E).
+
+The convention: a ```console block holds `$ slung ...` lines, each followed by what it prints.
+Each page's console blocks run in order in one fresh folder laid out like a checkout
+(`missions/`, `examples/`), so a later command may read what an earlier one wrote. A command
+must exit 0, and every line it is shown printing must be in what it printed, up to the numbers
+(any number matches any number: the physics may move a digit, the words may not) and the
+spacing; a line `...` stands for lines left out, and the tables' border lines are not compared.
+A block of another kind that shows a `slung` command would be an untested example: refused.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import REPO, _env
+
+DOCS = REPO / "docs"
+PAGES = [REPO / "README.md", *sorted(DOCS.glob("*.md"))]
+FENCE = re.compile(r"^```([\w-]*)[^\n]*\n(.*?)^```[ \t]*$", re.S | re.M)
+NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+BORDER = re.compile(r"^[\s┏┓┗┛┣┫┳┻╋━┃┡┩╇┢┪│─├┤┬┴┼└┘┌┐═╞╡╪]*$")
+SHELL_OPERATORS = re.compile(r"[|&;<>`]|\$\(")
+
+
+def blocks(page: Path) -> list[tuple[str, str]]:
+    """The fenced blocks of a page: (info string's first word, body)."""
+    return [(m.group(1), m.group(2)) for m in FENCE.finditer(page.read_text(encoding="utf-8"))]
+
+
+def console_steps(page: Path) -> list[tuple[str, list[str]]]:
+    """Every `$ command` of the page's console blocks, in order, with the lines shown after it."""
+    steps: list[tuple[str, list[str]]] = []
+    for kind, body in blocks(page):
+        if kind != "console":
+            continue
+        lines = body.splitlines()
+        assert lines and lines[0].startswith("$ "), f"{page.name}: a console block starts with $"
+        for line in lines:
+            if line.startswith("$ "):
+                steps.append((line[2:], []))
+            else:
+                steps[-1][1].append(line)
+    return steps
+
+
+def shown_pattern(line: str) -> re.Pattern[str] | None:
+    """A shown output line as a pattern over the whitespace-collapsed output: its words exact,
+    any number for each number, any run of spaces for its spacing; None for `...` and borders."""
+    text = " ".join(line.split())
+    if text in ("", "...") or BORDER.match(text):
+        return None
+    parts, last = [], 0
+    for match in NUMBER.finditer(text):
+        parts.append(re.escape(text[last:match.start()]))
+        parts.append(r"(?:[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)")
+        last = match.end()
+    parts.append(re.escape(text[last:]))
+    return re.compile("".join(parts).replace(r"\ ", r"\s+"))
+
+
+def checkout_like(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copytree(REPO / "slungcli" / "missions", folder / "missions")
+    shutil.copytree(REPO / "examples", folder / "examples")
+    return folder
+
+
+def run_command(command: str, cwd: Path) -> tuple[int, str]:
+    assert not SHELL_OPERATORS.search(command), (
+        f"`{command}`: one slung command per line, no shell operators (the test runs it "
+        "without a shell)")
+    args = shlex.split(command, comments=True)
+    assert args and args[0] == "slung", f"`{command}`: a console example runs slung"
+    env = _env()
+    env["COLUMNS"] = "200"  # no wrapping: the comparison ignores the tables' widths
+    proc = subprocess.run([sys.executable, "-m", "slungcli", *args[1:]], capture_output=True,
+                          text=True, cwd=cwd, env=env, timeout=120, check=False)
+    return proc.returncode, proc.stdout + proc.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# the convention itself
+
+
+def test_pages_exist_and_show_examples() -> None:
+    names = {p.name for p in PAGES}
+    assert {"README.md", "index.md", "missions.md", "log.md", "models.md", "metrics.md",
+            "performance.md", "layout.md", "api.md"} <= names, sorted(names)
+    assert len(console_steps(REPO / "README.md")) >= 8  # the tour: one per command at least
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+def test_every_slung_example_is_a_console_block(page: Path) -> None:
+    """A `slung` command shown in a block that is not ```console would not be run."""
+    for kind, body in blocks(page):
+        if kind == "console" or kind in ("yaml", "json", "python"):
+            continue
+        shown = [line for line in body.splitlines()
+                 if re.match(r"\s*(\$\s*)?slung\s", line)]
+        assert not shown, f"{page.name}: make these a ```console block: {shown}"
+
+
+def test_shown_lines_match_up_to_numbers_and_spacing() -> None:
+    pattern = shown_pattern("scenario-2: simulated 60.00 s in 0.20 s wall (300x real time)")
+    assert pattern is not None
+    assert pattern.search("scenario-2: simulated 60.00 s in 1.7 s  wall (35x real time)")
+    assert not pattern.search("scenario-2: simulated 60.00 s in 0.20 s (300x real time)")
+    row = shown_pattern("│   tension.max_n                   │     7.264 │ N     │        │")
+    assert row is not None and row.search("│ tension.max_n │ 7.3 │ N │ │")
+    assert not row.search("│ tension.max_n │ n/a │ N │ │")
+    assert shown_pattern("...") is None
+    assert shown_pattern("┏━━━━━┳━━━━┓") is None and shown_pattern("└─────┴────┘") is None
+
+
+# ---------------------------------------------------------------------------------------------
+# the examples, as written
+
+
+@pytest.mark.parametrize("page", [p for p in PAGES if console_steps(p)], ids=lambda p: p.name)
+def test_console_examples_run_as_written(page: Path, tmp_path: Path) -> None:
+    work = checkout_like(tmp_path / "checkout")
+    for command, shown in console_steps(page):
+        code, output = run_command(command, work)
+        assert code == 0, f"{page.name}: `{command}` exited {code}:\n{output[-3000:]}"
+        flat = " ".join(output.split())
+        for line in shown:
+            pattern = shown_pattern(line)
+            assert pattern is None or pattern.search(flat), (
+                f"{page.name}: `{command}` no longer prints\n  {line.strip()}\n"
+                f"it printed:\n{output[-3000:]}")
+
+
+def _log_is_format_3(path: Path) -> bool:
+    """Whether slung writes the /sample message of log format 3 (docs/log.md describes it)."""
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    return summary is not None and any(c.topic == "/sample" for c in summary.channels.values())
+
+
+def test_the_log_page_example_runs(tmp_path: Path) -> None:
+    """docs/log.md's Python example reads a log that `slung sim` writes."""
+    code = "\n".join(body for kind, body in blocks(DOCS / "log.md") if kind == "python")
+    assert "/sample" in code
+    work = checkout_like(tmp_path / "checkout")
+    status, output = run_command("slung sim --scenario 2 --duration 1 -o scenario2.mcap", work)
+    assert status == 0, output
+    if not _log_is_format_3(work / "scenario2.mcap"):
+        pytest.skip("slung still writes log format 2; docs/log.md describes format 3 (issue 15)")
+    if importlib.util.find_spec("mcap_protobuf") is None:
+        pytest.skip("mcap-protobuf-support is not installed (docs/log.md's example needs it)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=work, env=_env(), timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.strip(), "docs/log.md's example printed nothing"
+
+
+# ---------------------------------------------------------------------------------------------
+# the site
+
+
+def test_mkdocs_build_strict(tmp_path: Path) -> None:
+    """`mkdocs build --strict` (what `make docs` runs): every page in the nav, every link
+    and anchor resolves, no warning."""
+    if importlib.util.find_spec("mkdocs") is None or importlib.util.find_spec("material") is None:
+        pytest.skip('mkdocs or mkdocs-material is not installed (pip install "slungcli[docs]")')
+    site = tmp_path / "site"
+    proc = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict",
+                           "-f", str(REPO / "mkdocs.yml"), "-d", str(site)],
+                          capture_output=True, text=True, cwd=REPO, env=_env(), timeout=300,
+                          check=False)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    for page in ("index.html", "missions/index.html", "log/index.html", "models/index.html"):
+        assert (site / page).is_file(), page
+    # the key reference reached the site as a table, not as the raw Markdown
+    assert "<table>" in (site / "missions" / "index.html").read_text(encoding="utf-8")
