@@ -35,11 +35,11 @@ bench: install
 
 # the documentation site (MkDocs, mkdocs-material) into site/, as the tests build it
 docs: install
-	$(BIN)/mkdocs build --strict -d site
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -d site
 
-# the mission key reference in docs/missions.md, regenerated from the schema
+# the generated parts of docs/ (the mission key reference, the metric list), from the code
 docs-reference: install
-	$(BIN)/python -c 'from slungcli.mission.reference_doc import write_reference; write_reference("docs/missions.md")'
+	$(BIN)/python -c 'from slungcli.docgen import write_pages; print(*write_pages("docs"))'
 
 clean:
 	rm -rf $(VENV) $(OUT) build site *.egg-info

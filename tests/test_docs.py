@@ -23,6 +23,8 @@ from pathlib import Path
 import pytest
 from conftest import REPO, _env
 
+from slungcli.docgen import GENERATED, markers, regenerated, with_block
+
 DOCS = REPO / "docs"
 PAGES = [REPO / "README.md", *sorted(DOCS.glob("*.md"))]
 FENCE = re.compile(r"^```([\w-]*)[^\n]*\n(.*?)^```[ \t]*$", re.S | re.M)
@@ -139,6 +141,22 @@ def test_console_examples_run_as_written(page: Path, tmp_path: Path) -> None:
                 f"it printed:\n{output[-3000:]}")
 
 
+# docs/log.md's example needs a log of format 3 (below); the README's is tests/test_api.py's
+PYTHON_PAGES = [p for p in sorted(DOCS.glob("*.md"))
+                if p.name != "log.md" and any(kind == "python" for kind, _ in blocks(p))]
+
+
+@pytest.mark.parametrize("page", PYTHON_PAGES, ids=lambda p: p.name)
+def test_python_examples_run_as_written(page: Path, tmp_path: Path) -> None:
+    """A page's ```python blocks, in order, as one script in a folder laid out like a checkout."""
+    code = "\n".join(body for kind, body in blocks(page) if kind == "python")
+    work = checkout_like(tmp_path / "checkout")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=work, env=_env(), timeout=120, check=False)
+    assert proc.returncode == 0, f"{page.name}:\n{proc.stderr[-3000:]}"
+    assert proc.stdout.strip(), f"{page.name}: the example printed nothing"
+
+
 def _log_is_format_3(path: Path) -> bool:
     """Whether slung writes the /sample message of log format 3 (docs/log.md describes it)."""
     from mcap.reader import make_reader
@@ -166,6 +184,36 @@ def test_the_log_page_example_runs(tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
+# the generated parts
+
+
+@pytest.mark.parametrize("page", sorted(GENERATED), ids=str)
+def test_generated_blocks_are_current(page: str) -> None:
+    """The mission keys and the metric list are the code's, as they are now."""
+    text = (DOCS / page).read_text(encoding="utf-8")
+    assert regenerated(page, text) == text, f"docs/{page} is stale: run `make docs-reference`"
+
+
+def test_with_block_replaces_only_between_the_markers() -> None:
+    begin, end = markers("a block")
+    page = f"# title\n\n{begin}\n| stale | table |\n{end}\n\nafter\n"
+    out = with_block(page, "a block", "| new |")
+    assert out == f"# title\n\n{begin}\n\n| new |\n\n{end}\n\nafter\n"
+    assert with_block(out, "a block", "| new |") == out
+    for bad in (f"{end}\n{begin}\n", f"{begin}\n", f"{begin}\n{end}\n{begin}\n{end}\n"):
+        with pytest.raises(ValueError, match="needs the lines"):
+            with_block(bad, "a block", "x")
+
+
+def test_the_metric_list_names_every_metric() -> None:
+    from slungcli.analysis.metrics import metric_names
+
+    text = (DOCS / "metrics.md").read_text(encoding="utf-8")
+    missing = [name for name in metric_names() if f"| `{name}` |" not in text]
+    assert not missing, missing
+
+
+# ---------------------------------------------------------------------------------------------
 # the site
 
 
@@ -175,9 +223,11 @@ def test_mkdocs_build_strict(tmp_path: Path) -> None:
     if importlib.util.find_spec("mkdocs") is None or importlib.util.find_spec("material") is None:
         pytest.skip('mkdocs or mkdocs-material is not installed (pip install "slungcli[docs]")')
     site = tmp_path / "site"
+    env = _env()
+    env["NO_MKDOCS_2_WARNING"] = "1"  # mkdocs-material's banner about its successor
     proc = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict",
                            "-f", str(REPO / "mkdocs.yml"), "-d", str(site)],
-                          capture_output=True, text=True, cwd=REPO, env=_env(), timeout=300,
+                          capture_output=True, text=True, cwd=REPO, env=env, timeout=300,
                           check=False)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     for page in ("index.html", "missions/index.html", "log/index.html", "models/index.html"):

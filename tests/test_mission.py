@@ -916,25 +916,12 @@ def test_bad_criteria_exit_2_in_every_command(mission_dict, write_mission, call_
 def test_the_docs_reference_is_slung_mission_schema() -> None:
     """docs/missions.md's key reference is `slung mission --schema`'s output as it is: the
     table, the rules and the other checks come from one place (issue 8, E; issue 17, E)."""
+    from slungcli.docgen import regenerated
     from slungcli.mission import schema_reference
-    from slungcli.mission.reference_doc import with_reference
 
     page = (Path(__file__).resolve().parent.parent / "docs" / "missions.md").read_text(
         encoding="utf-8")
     assert schema_reference().strip() in page
-    # nothing else between the markers (a stale copy of an older table would pass the line
-    # above): the page is its own regeneration, or `make docs-reference` was not run
-    assert with_reference(page) == page, "docs/missions.md is stale: run `make docs-reference`"
-
-
-def test_with_reference_replaces_only_between_the_markers() -> None:
-    from slungcli.mission import schema_reference
-    from slungcli.mission.reference_doc import BEGIN_MARK, END_MARK, with_reference
-
-    page = f"# title\n\n{BEGIN_MARK}\n| stale | table |\n{END_MARK}\n\nafter\n"
-    out = with_reference(page)
-    assert out.startswith(f"# title\n\n{BEGIN_MARK}\n\n{schema_reference()}\n\n{END_MARK}")
-    assert out.endswith("\nafter\n") and "stale" not in out
-    assert with_reference(out) == out
-    with pytest.raises(ValueError, match="needs the lines"):
-        with_reference(f"{END_MARK}\n{BEGIN_MARK}\n")
+    # and nothing else between the markers (a stale copy of an older table beside it)
+    assert regenerated("missions.md", page) == page, (
+        "docs/missions.md is stale: run `make docs-reference`")
