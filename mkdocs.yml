@@ -23,6 +23,7 @@ markdown_extensions:
   - pymdownx.superfences
 nav:
   - Home: index.md
+  - Commands: commands.md
   - Mission files: missions.md
   - Models: models.md
   - Metrics: metrics.md

@@ -95,8 +95,8 @@ def run_command(command: str, cwd: Path) -> tuple[int, str]:
 
 def test_pages_exist_and_show_examples() -> None:
     names = {p.name for p in PAGES}
-    assert {"README.md", "index.md", "missions.md", "log.md", "models.md", "metrics.md",
-            "performance.md", "layout.md", "api.md"} <= names, sorted(names)
+    assert {"README.md", "index.md", "commands.md", "missions.md", "log.md", "models.md",
+            "metrics.md", "performance.md", "layout.md", "api.md"} <= names, sorted(names)
     assert len(console_steps(REPO / "README.md")) >= 8  # the tour: one per command at least
 
 
