@@ -231,7 +231,7 @@ def test_continuous_control_run_agrees_with_scipy_solve_ivp() -> None:
 
 def test_holding_the_control_is_a_first_order_effect() -> None:
     """Continuous control against control held over dt (RK4, equal to the held reference to
-    ~1e-12 m): the gap halves with dt (~1.05 mm at 1 ms, README). The continuous run is
+    ~1e-12 m): the gap halves with dt (~1.05 mm at 1 ms, docs/models.md). The continuous run is
     converged: halving its step changes it by < 1e-9 m."""
     m = mission(3, duration_s=3.0)
     _, continuous = continuous_control_run(m)

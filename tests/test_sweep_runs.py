@@ -454,7 +454,7 @@ def test_bad_sweep_files_exit_2_with_one_line(call_slung, tmp_path: Path, text: 
 
 def test_check_mode_maps_stability(call_slung, tmp_path: Path) -> None:
     """mode check: the hover check only; alpha = 3 (the paper's) is unstable for every k_rate
-    (README), alpha = 20 stable for k_rate in about 0.164 .. 3.13."""
+    (docs/models.md), alpha = 20 stable for k_rate in about 0.164 .. 3.13."""
     path = tmp_path / "map.yaml"
     path.write_text(yaml.safe_dump({
         "scenario": 3, "method": "grid", "mode": "check",

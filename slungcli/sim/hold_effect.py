@@ -1,6 +1,6 @@
 """The controller hold's effect: the load's path with the controller held over each step (the
 DOP853 reference) against the controller evaluated continuously (`python -m
-slungcli.sim.hold_effect [scenario] [duration_s]`, as in the README).
+slungcli.sim.hold_effect [scenario] [duration_s]`, as in docs/models.md).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def hold_effect(mission, dts_s: tuple[float, ...] = (0.005, 0.002, 0.001, 0.0005
 
 
 if __name__ == "__main__":
-    # python -m slungcli.sim.hold_effect [scenario] [duration_s]: the hold's effect as in the README
+    # python -m slungcli.sim.hold_effect [scenario] [duration_s]: the hold's effect (docs/models.md)
     import dataclasses
     import sys
 
