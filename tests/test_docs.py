@@ -18,6 +18,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -27,7 +28,7 @@ from slungcli.docgen import GENERATED, markers, regenerated, with_block
 
 DOCS = REPO / "docs"
 PAGES = [REPO / "README.md", *sorted(DOCS.glob("*.md"))]
-FENCE = re.compile(r"^```([\w-]*)[^\n]*\n(.*?)^```[ \t]*$", re.S | re.M)
+FENCE = re.compile(r"^([ \t]*)```([\w-]*)[^\n]*\n(.*?)^[ \t]*```[ \t]*$", re.S | re.M)
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 BORDER = re.compile(r"^[\s┏┓┗┛┣┫┳┻╋━┃┡┩╇┢┪│─├┤┬┴┼└┘┌┐═╞╡╪]*$")
 SHELL_OPERATORS = re.compile(r"[|&;<>`]|\$\(")
@@ -35,7 +36,8 @@ SHELL_OPERATORS = re.compile(r"[|&;<>`]|\$\(")
 
 def blocks(page: Path) -> list[tuple[str, str]]:
     """The fenced blocks of a page: (info string's first word, body)."""
-    return [(m.group(1), m.group(2)) for m in FENCE.finditer(page.read_text(encoding="utf-8"))]
+    return [(m.group(2), textwrap.dedent(m.group(3)))
+            for m in FENCE.finditer(page.read_text(encoding="utf-8"))]
 
 
 def console_steps(page: Path) -> list[tuple[str, list[str]]]:
@@ -98,6 +100,8 @@ def test_pages_exist_and_show_examples() -> None:
     assert {"README.md", "index.md", "commands.md", "missions.md", "log.md", "models.md",
             "metrics.md", "performance.md", "layout.md", "api.md"} <= names, sorted(names)
     assert len(console_steps(REPO / "README.md")) >= 8  # the tour: one per command at least
+    # the README's one Python example is tests/test_api.py's to run; a second would not be run
+    assert [kind for kind, _ in blocks(REPO / "README.md")].count("python") == 1
 
 
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
