@@ -104,6 +104,16 @@ def test_pages_exist_and_show_examples() -> None:
     assert [kind for kind, _ in blocks(REPO / "README.md")].count("python") == 1
 
 
+def test_the_readme_is_what_a_user_reads_first() -> None:
+    """At most 250 lines, the two set-up commands first, and no development log in it."""
+    text = (REPO / "README.md").read_text(encoding="utf-8")
+    assert len(text.splitlines()) <= 250
+    first = blocks(REPO / "README.md")[0][1].splitlines()
+    assert [line.split()[:2] for line in first] == [["make", "demo"], ["make", "test"]]
+    for phrase in ("not met", "decision left", "last session", "this session", "target"):
+        assert phrase not in text.lower(), phrase
+
+
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
 def test_every_slung_example_is_a_console_block(page: Path) -> None:
     """A `slung` command shown in a block that is not ```console would not be run."""
