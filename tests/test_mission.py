@@ -913,10 +913,15 @@ def test_bad_criteria_exit_2_in_every_command(mission_dict, write_mission, call_
     assert not (tmp_path / "out.mcap").exists()
 
 
-def test_the_readme_reference_is_slung_mission_schema() -> None:
-    """The README's mission-file reference is `slung mission --schema`'s output as it is: the
-    table, the rules and the other checks come from one place (issue 8, E)."""
+def test_the_docs_reference_is_slung_mission_schema() -> None:
+    """docs/missions.md's key reference is `slung mission --schema`'s output as it is: the
+    table, the rules and the other checks come from one place (issue 8, E; issue 17, E)."""
+    from slungcli.docgen import regenerated
     from slungcli.mission import schema_reference
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
-    assert schema_reference().strip() in readme
+    page = (Path(__file__).resolve().parent.parent / "docs" / "missions.md").read_text(
+        encoding="utf-8")
+    assert schema_reference().strip() in page
+    # and nothing else between the markers (a stale copy of an older table beside it)
+    assert regenerated("missions.md", page) == page, (
+        "docs/missions.md is stale: run `make docs-reference`")

@@ -1,4 +1,4 @@
-"""The mission-file reference text of `slung mission --schema` (and the README), from the schema."""
+"""The mission-file reference of `slung mission --schema` and docs/missions.md, from the schema."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from slungcli.mission.schema import FILE_CHECKS, REQUIRED_BY_KIND, SCHEMA, _join
 
 
 def schema_reference() -> str:
-    """The mission-file reference as Markdown, for `slung mission --schema` and the README."""
+    """The mission-file reference as Markdown, for `slung mission --schema` and docs/missions.md."""
     lines = ["| key | type | meaning, unit | default | allowed |", "|---|---|---|---|---|"]
     for section, keys in SCHEMA.items():
         for name, key in keys.items():
