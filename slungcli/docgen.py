@@ -1,7 +1,8 @@
 """The generated parts of the documentation pages in docs/ (issue 17, E).
 
-The mission key reference (docs/missions.md, from the schema: `slung mission --schema`) and the
-metric list (docs/metrics.md, from the registry: `slung analyze --list-metrics`) are written
+The mission key reference (docs/missions.md, from the schema: `slung mission --schema`), the
+metric list (docs/metrics.md, from the registry: `slung analyze --list-metrics`) and the log's
+field table (docs/log.md, from slungcli/log/fields.py: `slung export --fields`) are written
 from the code, never by hand, between two marker lines (HTML comments, which MkDocs does not
 show). `make docs-reference` rewrites them; tests/test_docs.py fails when a page is stale.
 """
@@ -31,10 +32,17 @@ def _metric_reference() -> str:
     return "\n".join(lines)
 
 
+def _field_table() -> str:
+    from slungcli.log.export import markdown_field_table
+
+    return markdown_field_table().rstrip("\n")
+
+
 # page (in docs/) -> (the block's name in its markers, the function that writes the block)
 GENERATED: dict[str, tuple[str, Callable[[], str]]] = {
     "missions.md": ("mission reference", _mission_reference),
     "metrics.md": ("metric list", _metric_reference),
+    "log.md": ("field table", _field_table),
 }
 
 

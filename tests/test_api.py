@@ -21,32 +21,6 @@ from slungcli.log.export import export_columns
 
 ERROR_PREFIX = "slung: error: "
 
-# The README's "Python API" example (the README carries the same text; both are run).
-EXAMPLE = '''\
-import slungcli as slung
-
-m = slung.load_mission("missions/scenario3.yaml")      # or slung.scenario(3); frozen
-m2 = m.with_values({"vehicle.load_mass_kg": 0.3})      # dotted keys, validated like the file
-traj = slung.plan(m)                                   # the paper's timed spline
-p, v, a = traj.sample([0.0, 60.0, traj.duration_s])    # (3, 3) arrays: m, m/s, m/s^2
-print(f"path: {traj.length_m:.2f} m in {traj.duration_s:.1f} s")
-stab = slung.check(m2)                                 # linearised at hover
-print(f"heavier load: stable {stab.stable}, swing {stab.swing_frequency_radps:.2f} rad/s, "
-      f"damping ratio {stab.swing_damping_ratio:.2f}")
-run = slung.simulate(m)                                # in memory; .status "ok" / "diverged"
-print(run.status, run.t.shape, run.load_position.shape, f"{run.tension_n.min():.3f} N")
-for warning in run.warnings:                           # what `slung sim` prints
-    print("warning:", warning)
-run.write("run.mcap")                                  # the bytes `slung sim` writes
-run = slung.read_log("run.mcap")
-result = slung.analyze(run, criteria={"swing.peak_deg": {"max": 10}})
-print(result.verdict)                                  # the line `slung analyze` prints
-print(f"peak swing {result.metrics['swing.peak_deg']:.2f} deg, passed {result.passed}")
-df = run.to_pandas()                                   # needs slungcli[pandas]
-print(df[["time_s", "load.position.z", "cable.tension_n"]].tail(3))
-'''
-
-
 def _run_example(code: str, folder: Path) -> str:
     """Run `code` in a fresh interpreter in `folder`, where `missions/` is the shipped one."""
     (folder / "missions").symlink_to(REPO / "missions", target_is_directory=True)
@@ -69,10 +43,6 @@ def _readme_example() -> str | None:
     return block.group(1) if block else None
 
 
-def test_the_example_runs(tmp_path: Path) -> None:
-    out = _run_example(EXAMPLE, tmp_path)
-    assert "ok" in out and "PASS" in out, out
-    assert (tmp_path / "run.mcap").is_file()
 
 
 def test_the_readme_example_runs(tmp_path: Path) -> None:
@@ -80,7 +50,8 @@ def test_the_readme_example_runs(tmp_path: Path) -> None:
     if code is None:
         pytest.skip("README.md has no ```python block under a '## Python API' heading yet")
     out = _run_example(code, tmp_path)
-    assert out.strip(), "the README example printed nothing"
+    assert "ok" in out and "PASS" in out, out
+    assert (tmp_path / "run.mcap").is_file()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -304,17 +275,20 @@ def test_simulate_names_the_run_and_read_log_gives_it_back(tmp_path) -> None:
     n = run.t.shape[0]
     assert n == 501 and run.t[-1] == pytest.approx(5.0)  # 100 Hz, both ends
     assert run.status == "ok" and run.mission is m and run.record.n_samples == n
-    for name, width in (("load_position", 3), ("load_velocity", 3), ("quad_position", 3),
-                        ("quad_velocity", 3), ("cable_direction", 3), ("attitude", 4),
-                        ("body_rate", 3), ("reference_position", 3), ("torque_nm", 3)):
+    for name, width in (("load_position_m", 3), ("load_velocity_mps", 3),
+                        ("quad_position_m", 3), ("quad_velocity_mps", 3),
+                        ("cable_direction", 3), ("quad_orientation", 4), ("body_rate_radps", 3),
+                        ("reference_position_m", 3), ("torque_nm", 3)):
         assert getattr(run, name).shape == (n, width), name
     for name in ("swing_angle_deg", "tension_n", "thrust_n", "tilt_deg"):
         assert getattr(run, name).shape == (n,), name
+    with pytest.raises(AttributeError, match="load_position_m"):
+        run.load_position  # noqa: B018  (one name per quantity: the table's)
     # physics: the quadrotor is the cable length above the load along -r
     l = m.vehicle.cable_length_m
-    assert np.allclose(run.quad_position, run.load_position - l * run.cable_direction,
+    assert np.allclose(run.quad_position_m, run.load_position_m - l * run.cable_direction,
                        atol=1e-12)
-    assert np.allclose(np.linalg.norm(run.attitude, axis=1), 1.0, atol=1e-9)
+    assert np.allclose(np.linalg.norm(run.quad_orientation, axis=1), 1.0, atol=1e-9)
     assert np.allclose(np.degrees(np.arccos(-run.cable_direction[:, 2])), run.swing_angle_deg,
                        atol=1e-6)
     # hovering where it starts, at rest: the cable carries the load's weight, the thrust both
@@ -324,16 +298,15 @@ def test_simulate_names_the_run_and_read_log_gives_it_back(tmp_path) -> None:
     assert np.allclose(still.tension_n, v.load_mass_kg * v.gravity_mps2, rtol=1e-9)
     assert np.allclose(still.thrust_n, (v.load_mass_kg + v.quad_mass_kg) * v.gravity_mps2,
                        rtol=1e-9)
-    assert np.allclose(still.load_position, point, atol=1e-12)
+    assert np.allclose(still.load_position_m, point, atol=1e-12)
     run.write(tmp_path / "r.mcap")
     back = slung.read_log(tmp_path / "r.mcap")
     assert back.status == "ok" and back.warnings == run.warnings
-    assert [(e.level, e.name, e.message) for e in back.events] == [
-        (e.level, e.name, e.message) for e in run.events]
-    assert np.allclose([e.time_s for e in back.events], [e.time_s for e in run.events],
-                       rtol=0, atol=1e-9)  # the log keeps times in ns
-    assert np.allclose(back.t, run.t, rtol=0, atol=1e-9)
-    assert np.allclose(back.load_position, run.load_position, rtol=1e-9, atol=1e-9)
+    # the log holds every number as computed: the same values, events and times, to the bit
+    assert back.events == run.events
+    assert np.array_equal(back.t, run.t)
+    for name in ("load_position_m", "tension_n", "quad_orientation", "thrust_max_n"):
+        assert np.array_equal(getattr(back, name), getattr(run, name)), name
     assert back.mission.digest() == m.digest()
     assert back.metadata["mission_sha256"] == m.digest()
 

@@ -345,7 +345,7 @@ def bad(logs: Logs, tmp_path_factory: pytest.TempPathFactory) -> BadFiles:
     truncated.write_bytes(whole[: len(whole) // 2])
     # a chunk record: opcode 1, length 8, start 8, end 8, uncompressed size 8, CRC 4, then the
     # compression name and the compressed records
-    chunk = chunk_indexes(logs.s1)[1]
+    chunk = chunk_indexes(logs.s1)[-1]
     middle = chunk.chunk_start_offset + chunk.chunk_length // 2
     corrupt_payload = flipped(logs.s1, folder / "corrupt-payload.mcap", middle, 16)
     corrupt_crc = flipped(logs.s1, folder / "corrupt-crc.mcap", chunk.chunk_start_offset + 33, 1)
@@ -353,7 +353,7 @@ def bad(logs: Logs, tmp_path_factory: pytest.TempPathFactory) -> BadFiles:
     dir_.mkdir()
     return BadFiles(text, empty, truncated, corrupt_payload, corrupt_crc,
                     foreign_log(folder / "foreign.mcap"),
-                    copy_log(logs.s1, folder / "no-cable.mcap", frozenset({"/cable"})),
+                    copy_log(logs.s1, folder / "no-sample.mcap", frozenset({"/sample"})),
                     copy_log(logs.s1, folder / "intact-copy.mcap"), dir_,
                     folder / "does-not-exist.mcap")
 
@@ -368,7 +368,7 @@ BAD_LOGS = [
     ("corrupt_payload", ("corrupt",)),
     ("corrupt_crc", ("corrupt", "CRC")),
     ("foreign", ("not a slung run log",)),
-    ("no_cable", ("/cable",)),
+    ("no_cable", ("/sample",)),
 ]
 
 
@@ -383,7 +383,7 @@ def test_bad_log_exits_2_with_one_line(call_slung, bad: BadFiles, which: str,
 
 
 def test_a_copy_with_every_topic_is_accepted(call_slung, logs: Logs, bad: BadFiles) -> None:
-    """Control for the missing-topic case: the same copy with /cable kept reads and passes, so
+    """Control for the missing-topic case: the same copy with /sample kept reads and passes, so
     the error above is the missing topic, not the rewrite."""
     code, doc, err = analyze_json(call_slung, bad.intact_copy)
     assert code == 0, err
@@ -398,10 +398,10 @@ def test_bad_second_log_is_named(call_slung, logs: Logs, bad: BadFiles) -> None:
 
 def test_damaged_message_index_is_refused_or_harmless(call_slung, logs: Logs,
                                                       tmp_path: Path) -> None:
-    """Move one /cable index entry's log time 3 s later: the chunk data (CRC-checked) are intact,
-    so a reader must either refuse the file or give the intact file's numbers."""
+    """Move one /sample index entry's log time 3 s later: the chunk data (CRC-checked) are
+    intact, so a reader must either refuse the file or give the intact file's numbers."""
     summary = make_reader(io.BytesIO(logs.s1.read_bytes())).get_summary()
-    cable = next(cid for cid, ch in summary.channels.items() if ch.topic == "/cable")
+    cable = next(cid for cid, ch in summary.channels.items() if ch.topic == "/sample")
     chunk = chunk_indexes(logs.s1)[0]
     entry = chunk.message_index_offsets[cable] + 15 + 16 * 10  # header 15, (time, offset) pairs
     data = bytearray(logs.s1.read_bytes())
@@ -988,12 +988,12 @@ def test_a_criterion_on_an_undefined_metric_fails_with_the_reason(call_slung, lo
     assert "never settled: the swing angle is" in failed["swing.settling_time_s"]
 
 
-@pytest.mark.parametrize(("status", "words"), [
-    (None, "no run status (metadata 'status' missing)"),
-    ("finished", "unknown run status 'finished'"),
-])
-def test_a_log_with_a_missing_or_unknown_status_fails(call_slung, logs: Logs, tmp_path: Path,
-                                                      status: str | None, words: str) -> None:
+@pytest.mark.parametrize("status", [None, "finished", ""])
+def test_a_log_with_a_missing_or_unknown_status_is_refused(call_slung, logs: Logs,
+                                                           tmp_path: Path,
+                                                           status: str | None) -> None:
+    """The run status is required metadata: missing or unknown, the log is refused (exit 2,
+    one line naming it), never judged."""
     def edit(name: str, data: dict[str, str]) -> dict[str, str]:
         if name == "slung.run":
             data.pop("status", None)
@@ -1002,12 +1002,128 @@ def test_a_log_with_a_missing_or_unknown_status_fails(call_slung, logs: Logs, tm
         return data
 
     copy = copy_log(logs.s1, tmp_path / "copy.mcap", edit_metadata=edit)
-    code, doc, _ = analyze_json(call_slung, copy)
-    assert code == 1
-    [failure] = [c for c in doc["criteria"] if not c["passed"]]
-    assert failure["name"] == "run.status" and words in failure["message"]
-    # the same copy with its status kept passes: the failure is the status alone
-    assert analyze_json(call_slung, copy_log(logs.s1, tmp_path / "ok.mcap"))[0] == 0
+    line = one_line_error(*call_slung("analyze", copy))
+    assert "status" in line and str(copy) in line
+    # the same copy with its status kept is read: the refusal is the status alone
+    assert analyze_json(call_slung, copy_log(logs.s1, tmp_path / "ok.mcap"))[0] in (0, 1)
+
+
+@pytest.mark.parametrize(("key", "value"), [
+    ("stability_max_real_part_1ps", None), ("stability_max_real_part_1ps", "nan"),
+    ("stability_max_real_part_1ps", "-inf"), ("stability_max_real_part_1ps", "text"),
+    ("stability_max_real_part_1ps", ""), ("stability_max_real_part_1ps", "1" * 5000),
+    ("stability_stable", None), ("stability_stable", "maybe"), ("simulated_s", "nan")])
+def test_unreadable_run_metadata_is_refused(call_slung, logs: Logs, tmp_path: Path, key: str,
+                                            value: str | None) -> None:
+    """Issue 16, 6: missing or unreadable stability metadata was read as 'no result' and
+    turned an unstable run's FAIL into PASS; now the log is refused (exit 2, one line)."""
+    def edit(name: str, data: dict[str, str]) -> dict[str, str]:
+        if name == "slung.run":
+            data.pop(key, None)
+            if value is not None:
+                data[key] = value
+        return data
+
+    copy = copy_log(logs.s1, tmp_path / "copy.mcap", edit_metadata=edit)
+    line = one_line_error(*call_slung("analyze", copy))
+    assert key in line and len(line) < 300
+
+
+def test_stability_false_fails_and_a_contradiction_is_refused(call_slung, logs: Logs,
+                                                              tmp_path: Path) -> None:
+    """An unstable hover check fails the run (scenario 1's log: alpha as shipped is stable;
+    here the metadata says unstable with a positive real part, as an unstable run writes it);
+    `stability_stable: false` beside a stable real part contradicts itself: refused."""
+    def unstable(name: str, data: dict[str, str]) -> dict[str, str]:
+        if name == "slung.run":
+            data.update(stability_stable="false", stability_max_real_part_1ps="0.5")
+        return data
+
+    code, doc, _ = analyze_json(call_slung, copy_log(logs.s1, tmp_path / "u.mcap",
+                                                     edit_metadata=unstable))
+    assert code == 1 and "stability.max_real_part_1ps" in [
+        c["name"] for c in doc["criteria"] if not c["passed"]]
+
+    def contradiction(name: str, data: dict[str, str]) -> dict[str, str]:
+        if name == "slung.run":
+            data.update(stability_stable="false", stability_max_real_part_1ps="-0.5")
+        return data
+
+    line = one_line_error(*call_slung("analyze", copy_log(logs.s1, tmp_path / "c.mcap",
+                                                          edit_metadata=contradiction)))
+    assert "stability_stable" in line
+
+
+def test_a_log_cut_short_is_refused(call_slung, logs: Logs, tmp_path: Path) -> None:
+    """Issue 16, 7: a log with fewer samples than its run simulated (cut at 0.5 s of 3 s, or
+    down to 0, 1 or 2 samples) passed; now refused, naming both counts."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    for keep_s in (0.5, 0.0, 0.01, 0.02, None):
+        with logs.s1.open("rb") as fin:
+            reader = make_reader(fin)
+            summary = reader.get_summary()
+            out = tmp_path / f"cut-{keep_s}.mcap"
+            with out.open("wb") as fout:
+                writer = Writer(fout)
+                writer.start()
+                ids = {}
+                for cid, c in summary.channels.items():
+                    s = summary.schemas[c.schema_id]
+                    ids[cid] = writer.register_channel(
+                        c.topic, c.message_encoding,
+                        writer.register_schema(s.name, s.encoding, s.data))
+                first = None
+                for _, channel, m in reader.iter_messages():
+                    first = m.log_time if first is None else first
+                    if channel.topic == "/sample" and keep_s is not None and \
+                            m.log_time - first > keep_s * 1e9 + 1:
+                        continue
+                    if channel.topic == "/sample" and keep_s is None:
+                        continue
+                    writer.add_message(ids[channel.id], m.log_time, m.data, m.log_time,
+                                       m.sequence)
+                for r in reader.iter_metadata():
+                    writer.add_metadata(r.name, dict(r.metadata))
+                for a in reader.iter_attachments():
+                    writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type,
+                                          a.data)
+                writer.finish()
+        line = one_line_error(*call_slung("analyze", out))
+        assert "samples" in line and "cut short" in line, (keep_s, line)
+
+
+def test_a_log_without_its_mission_is_refused(call_slung, logs: Logs, tmp_path: Path) -> None:
+    """Issue 16, 5: without its mission.json attachment a log lost its criteria (FAIL became
+    'PASS: no limits set'); a slung log without its mission is not one: exit 2."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    for keep in ((), ("mission.yaml",)):
+        out = tmp_path / f"no-mission-{len(keep)}.mcap"
+        with logs.s1.open("rb") as fin, out.open("wb") as fout:
+            reader = make_reader(fin)
+            summary = reader.get_summary()
+            writer = Writer(fout)
+            writer.start()
+            ids = {}
+            for cid, c in summary.channels.items():
+                s = summary.schemas[c.schema_id]
+                ids[cid] = writer.register_channel(
+                    c.topic, c.message_encoding,
+                    writer.register_schema(s.name, s.encoding, s.data))
+            for _, channel, m in reader.iter_messages():
+                writer.add_message(ids[channel.id], m.log_time, m.data, m.log_time, m.sequence)
+            for r in reader.iter_metadata():
+                writer.add_metadata(r.name, dict(r.metadata))
+            for a in reader.iter_attachments():
+                if a.name in keep:
+                    writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type,
+                                          a.data)
+            writer.finish()
+        line = one_line_error(*call_slung("analyze", out))
+        assert "mission" in line, line
 
 
 # ---------------------------------------------------------------------------------------------

@@ -99,8 +99,12 @@ class Run:
         from slungcli.log.fields import BY_ATTR
 
         if name.startswith("_") or name not in BY_ATTR:
-            raise AttributeError(f"'Run' has no attribute {name!r} (its samples: "
-                                 "`slung export --fields`)")
+            import difflib
+
+            near = difflib.get_close_matches(name, BY_ATTR, n=1, cutoff=0.6)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise AttributeError(f"'Run' has no attribute {name!r} (its samples are the log's "
+                                 f"fields: `slung export --fields`){hint}")
         return getattr(self._record, name)
 
     def __dir__(self) -> list[str]:

@@ -238,9 +238,7 @@ def _decompress(stream: BinaryIO, ci: Any, file_size: int, lock: threading.Lock)
                            f"not decompress: {error}") from None
     else:
         raw = packed
-    # zstd checks its frame's own checksum (slung writes one); the chunk's CRC where it lacks it
-    checked = name == "zstd" and zstandard.get_frame_parameters(packed).has_checksum
-    if len(raw) != raw_size or (crc and not checked and zlib.crc32(raw) != crc):
+    if len(raw) != raw_size or (crc and zlib.crc32(raw) != crc):
         raise LogError(f"corrupt MCAP file: the chunk at byte {ci.chunk_start_offset} fails its "
                        "size or CRC check")
     return np.frombuffer(raw, dtype=np.uint8)
