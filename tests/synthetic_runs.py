@@ -329,3 +329,18 @@ def real_flight_record(features: tuple[str, ...] = ("hybrid_cable", "motors", "w
     record = make_record(t, load_position_m=load, cable_direction=direction,
                          tension_n=tension, mission_json=json.dumps(mission), **fields)
     return _replace(record, quad_position_m=quad)
+
+
+def loggable(record: RunRecord) -> RunRecord:
+    """`record` with the `slung.run` metadata a log must carry (status, times and rates, a
+    stable hover check), as `slung sim` writes it, so that its log reads back."""
+    import dataclasses
+
+    t = record.time_s
+    rate = 1.0 / float(t[1] - t[0]) if t.shape[0] > 1 else 100.0
+    metadata = {"status": "ok", "dt_s": repr(0.001), "log_rate_hz": repr(rate),
+                "duration_s": repr(float(t[-1])), "simulated_s": repr(float(t[-1])),
+                "stability_stable": "true", "stability_max_real_part_1ps": "-0.5",
+                "stability_swing_frequency_radps": "6.0", "stability_swing_damping_ratio": "0.2",
+                **record.metadata}
+    return dataclasses.replace(record, metadata=metadata)

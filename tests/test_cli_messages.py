@@ -62,7 +62,7 @@ def test_log_rate_option_sets_the_sample_rate(call_slung, tmp_path: Path) -> Non
                               "-o", out)
     assert code == 0, err
     with out.open("rb") as handle:
-        record = read_run(handle, ["/load"])
+        record = read_run(handle, ["/sample"])
         handle.seek(0)
         meta = read_metadata(handle)
     assert float(meta["log_rate_hz"]) == 20.0

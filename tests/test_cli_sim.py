@@ -135,7 +135,7 @@ def test_duration_and_dt_override_the_mission(call_slung, tmp_path: Path) -> Non
     assert float(meta["dt_s"]) == 0.002 and float(meta["duration_s"]) == 0.5
     assert float(meta["simulated_s"]) == pytest.approx(0.5)
     with out_file.open("rb") as handle:
-        record = read_run(handle, ["/load"])
+        record = read_run(handle, ["/sample"])
     assert record.n_samples == 51  # 100 Hz for 0.5 s, both ends
     assert record.time_s[-1] == pytest.approx(0.5)
     assert "dt 0.002 s" in err and "simulated 0.50 s" in err
@@ -159,7 +159,7 @@ def test_diverged_run_exits_1_and_keeps_a_log_marked_diverged(call_slung, tmp_pa
     simulated = float(meta["simulated_s"])
     assert 0.0 < simulated < 20.0
     with out_file.open("rb") as handle:
-        record = read_run(handle, ["/load"])
+        record = read_run(handle, ["/sample"])
     assert record.time_s[-1] <= simulated + 1e-9
     assert record.n_samples == int(simulated / 0.01 + 1e-9) + 1
 

@@ -19,7 +19,7 @@ from slungcli.analysis.run_metrics import analyze_record, compute_metrics
 from slungcli.analysis.verdict import evaluate
 from slungcli.log.reader import read_run
 from slungcli.log.writer import encode_run
-from tests.synthetic_runs import grid, make_record, real_flight_record
+from tests.synthetic_runs import grid, loggable, make_record, real_flight_record
 
 NEW = ("cable.slack_count", "cable.slack_time_s", "cable.max_snap_impulse_ns",
        "cable.energy_lost_j", "motors.saturation_time_s", "motors.max_speed_fraction",
@@ -46,7 +46,7 @@ def test_the_metrics_have_the_values_worked_out_by_hand() -> None:
 
 def test_the_metrics_are_the_same_after_the_log() -> None:
     record = real_flight_record()
-    back = read_run(io.BytesIO(encode_run(record)))
+    back = read_run(io.BytesIO(encode_run(loggable(record))))
     m = compute_metrics(back)
     for name, value in EXPECTED.items():
         assert m[name] == pytest.approx(value, rel=1e-9, abs=1e-12), name

@@ -83,12 +83,3 @@ def test_control_and_plant_shapes() -> None:
         kernel.plant_derivative(x, 10.0, 0.0, 0.0, 0.0, p, np.zeros(20))
 
 
-def test_spans_within_the_buffer() -> None:
-    with pytest.raises(ValueError, match="count_numbers end = 11"):
-        kernel.count_numbers(b"0123456789", 0, 11)
-    with pytest.raises(ValueError, match="count_numbers start = 5"):
-        kernel.count_numbers(b"0123456789", 5, 4)
-    with pytest.raises(ValueError, match="within the 4 bytes"):
-        kernel.scan_messages(b"1234", np.array([0, 2]), np.array([2, 5]), 1, np.zeros((2, 1)))
-    with pytest.raises(ValueError, match="crc = -1"):
-        kernel.crc32(b"abc", -1)

@@ -11,6 +11,7 @@ a time limit and every server is stopped (a `stop` event is set and the thread j
 from __future__ import annotations
 
 import asyncio
+import base64
 import io
 import json
 import os
@@ -41,7 +42,7 @@ websockets = pytest.importorskip("websockets")
 # foxglove.websocket.v1 (checked here); the message formats are the same.
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 OP_MESSAGE_DATA, OP_TIME = 0x01, 0x02
-NAMED_TOPICS = {"/load", "/cable", "/quad", "/control", "/reference", "/tf", "/scene", "/events"}
+NAMED_TOPICS = {"/sample", "/tf", "/scene", "/scene/static", "/events"}
 DURATION_S = 1.0
 SPEED = 50.0
 TIME_LIMIT_S = 30.0  # for any one wait in these tests
@@ -76,7 +77,9 @@ class Log:
             schema = summary.schemas[channel.schema_id]
             self.channels[channel.topic] = {
                 "encoding": channel.message_encoding, "schemaName": schema.name,
-                "schemaEncoding": schema.encoding, "schema": schema.data.decode()}
+                "schemaEncoding": schema.encoding,
+                # a binary schema goes out base64 (the Foxglove WebSocket protocol)
+                "schema": base64.b64encode(schema.data).decode()}
         self.messages = [(channel.topic, message.log_time, message.data)
                          for _, channel, message in reader.iter_messages(log_time_order=True)]
 
@@ -196,26 +199,34 @@ def test_client_receives_the_logs_topics_schemas_and_messages(record, log: Log) 
     assert got["messages"] == log.messages
     assert result["stats"].completed and result["stats"].messages == len(log.messages)
 
-    # Each sample topic has messages whose JSON carries the fields its advertised schema requires;
-    # and the physics is there (a unit cable direction, a tension, the two frames).
-    received: dict[str, list[dict]] = {}
+    # Each message decodes with the protobuf schema advertised for its channel (the log's own
+    # FileDescriptorSet, sent base64 by the server); the physics is there (a unit cable
+    # direction, a tension, the two frames) and the in-message time is the message's time.
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    classes = {}
+    for topic, channel in got["advertised"].items():
+        assert channel["encoding"] == "protobuf" and channel["schemaEncoding"] == "protobuf"
+        pool = descriptor_pool.DescriptorPool()
+        for fd in descriptor_pb2.FileDescriptorSet.FromString(
+                base64.b64decode(channel["schema"])).file:
+            pool.Add(fd)
+        classes[topic] = message_factory.GetMessageClass(
+            pool.FindMessageTypeByName(channel["schemaName"]))
+    received: dict[str, list] = {}
     for topic, timestamp_ns, payload in got["messages"]:
-        doc = json.loads(payload)
-        received.setdefault(topic, []).append(doc)
-        required = json.loads(got["advertised"][topic]["schema"]).get("required", [])
-        assert set(required) <= set(doc), (topic, set(required) - set(doc))
-        if "timestamp" in doc:  # the in-message time is the message's time
-            ts = doc["timestamp"]
-            assert ts["sec"] * 1_000_000_000 + ts["nsec"] == timestamp_ns
+        message = classes[topic].FromString(payload)
+        received.setdefault(topic, []).append(message)
+        if topic in ("/sample", "/events"):
+            assert message.timestamp.ToNanoseconds() == timestamp_ns
     n_samples = round(DURATION_S * 100) + 1  # 100 Hz, both ends
-    for topic in NAMED_TOPICS - {"/events"}:
-        assert len(received[topic]) == n_samples, topic
-    cable = received["/cable"][-1]
-    r = cable["direction"]
-    assert abs(r["x"] ** 2 + r["y"] ** 2 + r["z"] ** 2 - 1.0) < 1e-6
-    assert isinstance(cable["tension_n"], float)
-    assert {t["child_frame_id"] for t in received["/tf"][0]["transforms"]} == {"quad", "load"}
-    assert received["/events"] and all("message" in e and "level" in e for e in received["/events"])
+    assert len(received["/sample"]) == n_samples
+    assert len(received["/tf"]) == len(received["/scene"]) == -(-n_samples // 4)  # 25 Hz
+    r = received["/sample"][-1].cable.direction
+    assert abs(r.x ** 2 + r.y ** 2 + r.z ** 2 - 1.0) < 1e-12
+    assert received["/sample"][-1].cable.tension_n == record.tension_n[-1]
+    assert {t.child_frame_id for t in received["/tf"][0].transforms} == {"quad", "load"}
+    assert received["/events"] and all(e.message and e.level for e in received["/events"])
 
     # The clock the app follows: the messages' own times, never going back.
     assert got["times"] and got["times"] == sorted(got["times"])
@@ -258,7 +269,7 @@ def test_messages_go_out_at_sim_time_over_speed(record, log: Log, speed: float) 
     assert [(topic, ns) for topic, ns, _ in sent] == [(t, ns) for t, ns, _ in log.messages]
     # Sample k of the 100 Hz log is at t = k / 100 s: it goes out at 100 s + t / speed (the
     # clock's reading at the first message), every topic of that sample at the same moment.
-    loads = [at for topic, _, at in sent if topic == "/load"]
+    loads = [at for topic, _, at in sent if topic == "/sample"]
     assert len(loads) == round(DURATION_S * 100) + 1
     for k, at in enumerate(loads):
         assert at == pytest.approx(100.0 + k / 100 / speed, abs=1e-9), k

@@ -175,12 +175,17 @@ def layout_of(features: tuple[str, ...]) -> SampleLayout:
 
 def numbers_of(layout: SampleLayout, record, rows: slice | None = None) -> np.ndarray:
     """(n, n_doubles) float64: the record's numbers in the layout's column order."""
+    from slungcli.log.record import _SAMPLED
+
     parts = []
+    n = np.asarray(record.time_s).shape[0]
     for f in layout.numeric:
         value = np.asarray(getattr(record, f.attr), dtype=np.float64)
+        if f.extreme and not f.feature and value.shape[0] == 0 and n:
+            value = _SAMPLED[f.attr](record)  # a record without them: the sampled values
         if rows is not None:
             value = value[rows]
-        parts.append(value.reshape(value.shape[0], -1))
+        parts.append(value.reshape(value.shape[0], f.width or 1))
     return np.concatenate(parts, axis=1) if parts else np.zeros((0, 0))
 
 
