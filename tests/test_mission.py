@@ -878,6 +878,7 @@ def test_every_other_check_is_enforced(mission_dict) -> None:
         "_check_criteria": [("set", "criteria", {"no.such_metric": {"max": 1}})],
         # issue 10's keys (tests/test_mission_flight.py has their cases)
         "_check_controller_rate": [("set", "controller.rate_hz", 300.0)],
+        "_check_visual_rate": [("set", "sim.visual_rate_hz", 30.0)],
         "_check_sensor_delay": [("set", "sensors", {"delay_s": 0.0015})],
         "_check_rotors": [("set", "vehicle.rotors", {
             "layout": "x", "arm_length_m": 0.2, "thrust_coefficient": 1e-5,

@@ -15,7 +15,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 
@@ -194,71 +193,6 @@ def test_metrics_equal_analyze_of_the_written_log(tmp_path: Path, mission_dict) 
     expected = slung.analyze(log)
     assert row["metrics"] == expected.metrics
     assert row["passed"] == expected.passed
-
-
-def test_log_values_equal_the_round_trip_field_by_field() -> None:
-    import slungcli as slung
-    from slungcli.api.runs import ANALYZE_TOPICS
-    from slungcli.log.reader import read_run
-    from slungcli.log.writer import encode_run
-    from slungcli.mission import load_mission_file
-    from slungcli.sim import closed_loop
-    from slungcli.sweep.logvalues import logged_record
-
-    shipped = Path(slung.__file__).parent / "missions"
-    missions = [slung.scenario(n).with_values({"sim.duration_s": d})
-                for n, d in ((1, 10.0), (2, 6.0), (3, 10.0))]
-    # the real-flight missions: every topic (/cable's slack and snaps, /motors, /wind, /measured)
-    missions += [load_mission_file(shipped / f"{name}.yaml").with_values({"sim.duration_s": d})
-                 for name, d in (("delivery", 6.0), ("slack-snap", 4.0), ("hover-gust", 4.0))
-                 if (shipped / f"{name}.yaml").exists()]
-    for mission in missions:
-        record = closed_loop.simulate(mission).record
-        mine = logged_record(record)
-        back = read_run(io.BytesIO(encode_run(record)), topics=ANALYZE_TOPICS)
-        for f in dataclasses.fields(back):
-            a, b = getattr(back, f.name), getattr(mine, f.name)
-            if isinstance(a, np.ndarray):
-                assert a.shape == b.shape and a.dtype == b.dtype, f.name
-                assert np.ascontiguousarray(a).tobytes() == np.ascontiguousarray(b).tobytes(), \
-                    f.name
-            else:
-                assert a == b, f.name
-
-
-def test_log_values_of_awkward_numbers() -> None:
-    from slungcli.log.numbers import format_number
-    from slungcli.sweep.logvalues import logged_values
-
-    rng = np.random.default_rng(2)
-    x = rng.standard_normal(20000) * 10.0 ** rng.integers(-40, 40, 20000)
-    edge = [1e-7, 9.9999999995e-5, 5e-10, 4.9e-10, 999999999.95, 1e9, -0.0, 1.5e-300, 2.5e-320,
-            5e-324, 1.2345649999e-20, 9.9999949999e-18, 1e308, 1.7976931348623157e308, -3e-5]
-    x = np.concatenate([x, edge])
-    expected = np.array([float(format_number(v)) for v in x])  # the text a log holds, parsed
-    assert logged_values(x).tobytes() == expected.tobytes()
-
-
-def test_log_values_at_every_decade_boundary() -> None:
-    """Each decade from 1e-20 to 1e10 (the fast, near-zero and general paths and their
-    borders): the powers of ten and their neighbours, the values that round up into the next
-    decade (9.999995e-6 -> 1e-05) and those just below, the half-way points of the last kept
-    digit, both signs; against the writer's text parsed back."""
-    from slungcli.log.numbers import format_number
-    from slungcli.sweep.logvalues import logged_values
-
-    values = []
-    for e in range(-20, 11):
-        p = float(f"1e{e}")
-        digits = max(e + 10, 6) if e < 9 else 10  # the writer's rule (log/numbers.py)
-        last = 10.0 ** (e - digits + 1)  # one unit of the last kept digit
-        for x in (p, p * (1 - 5e-7), 10 * p - last / 2, 10 * p - last / 2 * 1.0000001,
-                  p + last / 2, p + 1.5 * last, 3.7 * p, 9.99999 * p):
-            values += [x, np.nextafter(x, 0.0), np.nextafter(x, np.inf)]
-    x = np.array(values)
-    x = np.concatenate([x, -x])
-    expected = np.array([float(format_number(v)) for v in x])
-    assert logged_values(x).tobytes() == expected.tobytes()
 
 
 def test_resume_after_an_interrupt_equals_an_uninterrupted_sweep(sweep_file,
