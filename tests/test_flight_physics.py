@@ -198,9 +198,15 @@ def test_while_slack_finite_differences_of_the_log_give_g_plus_drag():
 def _step_by_step_snaps(m: slung.Mission) -> list[tuple[np.ndarray, np.ndarray, float, float]]:
     """Run the mission through the kernel one step per call (log rate = step rate) and, at each
     step after which the cable snapped, return (the state just before the snap, the state just
-    after, the reported impulse, the reported energy). The state before the snap is the step
-    redone here from the step's start with the control, rotor commands and wind it held."""
+    after, the reported impulse, the reported energy). The state before the snap is the contact
+    found here: the step redone from its start with the control, rotor commands and wind it
+    held, over the fraction of it at which the distance reaches l (scipy's brentq on the
+    fraction; the snap is located within the step, issue 17); the state after is the jump map
+    (`snap_taut`) applied to it."""
+    from scipy.optimize import brentq
+
     from slungcli.sim.flight import W_SLACK, W_SPEED_CMD, W_U
+    from slungcli.sim.flight_plant import line_of_slack, snap_taut
     from slungcli.sim.model import normalise_constraints
     from slungcli.sim.rk4 import (
         C_EVENTS,
@@ -236,13 +242,26 @@ def _step_by_step_snaps(m: slung.Mission) -> list[tuple[np.ndarray, np.ndarray, 
         rows = events[: int(carry[C_EVENTS])]
         if EV_SNAP in rows[:, 1]:
             assert flight.work[W_SLACK] == 0.0
-            pre = before.copy()
-            step(pre, flight.work[W_U].copy(), flight.work[W_SPEED_CMD].copy(), wind, 1,
-                 setup.p, flight.fp, setup.dt)
+            held = flight.work[W_U].copy(), flight.work[W_SPEED_CMD].copy()
+
+            def flown(s: float, held=held, before=before, fp=flight.fp) -> np.ndarray:
+                y = before.copy()
+                step(y, held[0], held[1], wind, 1, setup.p, fp, s * setup.dt)
+                return y
+
+            def gap(s: float) -> float:
+                y = flown(s)
+                return float(np.linalg.norm(y[0:3] - y[19:22])) - L_CABLE
+
+            assert gap(0.0) < 0.0 < gap(1.0)  # the step passed the cable's length
+            pre = flown(brentq(gap, 0.0, 1.0, xtol=1e-15, rtol=1e-15))
             normalise_constraints(pre)
+            line_of_slack(pre)
+            post = pre.copy()
+            snap_taut(post, setup.p)
             impulse = float(rows[rows[:, 1] == EV_SNAP][0, 2])
             energy = float(rows[rows[:, 1] == EV_SNAP_ENERGY][0, 2])
-            snaps.append((pre, x.copy(), impulse, energy))
+            snaps.append((pre, post, impulse, energy))
     return snaps
 
 
@@ -271,7 +290,7 @@ def test_every_snap_of_a_run_conserves_momentum_and_loses_the_inelastic_energy()
                 n = pre[19:22] - pre[0:3]
                 distance = float(np.linalg.norm(n))
                 n = n / distance
-                assert distance >= L_CABLE  # it snapped at the cable's length
+                assert distance == pytest.approx(L_CABLE, rel=1e-12)  # at the cable's length
                 assert float(n @ (vq - vl)) > 0.0  # with the bodies separating
                 np.testing.assert_allclose(M_L * vl2 + M_Q * vq2, M_L * vl + M_Q * vq,
                                            rtol=0, atol=1e-12)

@@ -186,6 +186,42 @@ static inline void snap_taut(double *x, const double *p, double *impulse, double
     quad_slots_from_taut(x, l);
 }
 
+static void flight_rk4_step(double *x, const double *u, const double *speed_cmd,
+                            const double *wind, int slack, const double *p, const double *fp,
+                            double dt, double *k1, double *k2, double *k3, double *k4,
+                            double *xt);
+
+/* flight_plant.SNAP_BISECTIONS */
+#define SNAP_BISECTIONS 48
+
+/* flight_plant.snap_within_step (the step: flight_rk4_step with the buffers k) */
+static void snap_within_step(const double *x0, double *x, const double *u,
+                             const double *speed_cmd, const double *wind, const double *p,
+                             const double *fp, double dt, double *trial, double *k1,
+                             double *k2, double *k3, double *k4, double *xt, double *impulse,
+                             double *energy) {
+    double l = p[P_L];
+    double lo = 0.0, hi = 1.0;
+    int it, j;
+    for (it = 0; it < SNAP_BISECTIONS; it++) {
+        double mid = 0.5 * (lo + hi);
+        for (j = 0; j < N_FLIGHT_STATE; j++) trial[j] = x0[j];
+        flight_rk4_step(trial, u, speed_cmd, wind, 1, p, fp, mid * dt, k1, k2, k3, k4, xt);
+        double ex = trial[0] - trial[19], ey = trial[1] - trial[20], ez = trial[2] - trial[21];
+        if (sqrt(ex * ex + ey * ey + ez * ez) >= l)
+            hi = mid;
+        else
+            lo = mid;
+    }
+    for (j = 0; j < N_FLIGHT_STATE; j++) x[j] = x0[j];
+    flight_rk4_step(x, u, speed_cmd, wind, 1, p, fp, hi * dt, k1, k2, k3, k4, xt);
+    normalise_constraints(x);
+    line_of_slack(x);
+    snap_taut(x, p, impulse, energy);
+    double rest = dt - hi * dt;
+    if (rest > 0.0) flight_rk4_step(x, u, speed_cmd, wind, 0, p, fp, rest, k1, k2, k3, k4, xt);
+}
+
 /* flight_plant.measure */
 static inline void measure(const double *view, const double *noise, const double *fp,
                            double l_model, double *out) {
@@ -332,7 +368,9 @@ static void add_event(double *events, int64_t max_events, int64_t *carry, int64_
 /* rk4._flight_after_step */
 static int flight_after_step(int64_t i, double *x, const double *p, const Flight *fl,
                              double *events, int64_t max_events, int64_t *carry,
-                             int stop_on_load_above) {
+                             int stop_on_load_above, const double *x0, const double *u,
+                             const double *wind, double dt, double *trial, double *k1,
+                             double *k2, double *k3, double *k4, double *xt) {
     const double *fp = fl->fp;
     double *work = fl->work;
     double l = p[P_L];
@@ -343,7 +381,10 @@ static int flight_after_step(int64_t i, double *x, const double *p, const Flight
                              + (x[2] - x[21]) * (x[5] - x[24]));
         if (d >= l && separating > 0.0) {
             double impulse, energy;
-            snap_taut(x, p, &impulse, &energy);
+            snap_within_step(x0, x, u, work + W_SPEED_CMD, wind, p, fp, dt, trial, k1, k2, k3,
+                             k4, xt, &impulse, &energy);
+            normalise_constraints(x);
+            quad_slots_from_taut(x, l);
             work[W_SLACK] = 0.0;
             add_event(events, max_events, carry, i + 1, EV_SNAP, impulse);
             add_event(events, max_events, carry, i + 1, EV_SNAP_ENERGY, energy);

@@ -296,6 +296,7 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
     double u_plain[N_CONTROL] = {0}, ref[9] = {0};
     double k1[N_FLIGHT_STATE], k2[N_FLIGHT_STATE], k3[N_FLIGHT_STATE], k4[N_FLIGHT_STATE],
         xt[N_FLIGHT_STATE];
+    double x0[N_FLIGHT_STATE], trial[N_FLIGHT_STATE]; /* a slack step's start */
     double wind[6] = {0};
     double *u = fl ? fl->work + W_U : u_plain;
     const double *fp = fl ? fl->fp : NULL;
@@ -436,10 +437,13 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
             rk4_step(x, u, p, dt, k1, k2, k3, k4, xt);
             status = check_state(x, p, tolerances[T_STOP_ABOVE] != 0.0);
         } else {
+            if (work[W_SLACK] != 0.0)
+                for (j = 0; j < N_FLIGHT_STATE; j++) x0[j] = x[j];
             flight_rk4_step(x, u, work + W_SPEED_CMD, wind, (int)slack, p, fp, dt, k1, k2, k3,
                             k4, xt);
             status = flight_after_step(i, x, p, fl, events, max_events, carry,
-                                       tolerances[T_STOP_ABOVE] != 0.0);
+                                       tolerances[T_STOP_ABOVE] != 0.0, x0, u, wind, dt, trial,
+                                       k1, k2, k3, k4, xt);
         }
         if (status != ST_RUNNING) {
             carry[C_STATUS] = status;

@@ -19,6 +19,7 @@ Scalar code component by component, as model.py: sim/_ckernel.c has the C twin.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -44,6 +45,7 @@ from slungcli.sim.model import (
     attitude_derivative,
     body_z_axis,
     cross,
+    normalise_constraints,
     taut_derivative,
     to_body,
 )
@@ -211,6 +213,47 @@ def snap_taut(x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
     wx, wy, wz = cross(rx, ry, rz, x[3] - x[22], x[4] - x[23], x[5] - x[24])
     x[9], x[10], x[11] = wx / l, wy / l, wz / l
     quad_slots_from_taut(x, l)
+    return impulse, energy
+
+
+# bisections of the step's fraction at which a slack cable reaches its length: 2^-48 of a step
+# (2e-18 s at 1 ms), far below anything the contact's place or time could show
+SNAP_BISECTIONS = 48
+
+
+def snap_within_step(x0: np.ndarray, x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray,
+                     wind: np.ndarray, p: np.ndarray, fp: np.ndarray, dt: float,
+                     step: Callable[..., None], trial: np.ndarray) -> tuple[float, float]:
+    """A slack step from x0 that ended with the distance past l (x, the bodies separating):
+    the snap where it happened. The distance |p_l - p_q| is smooth along the free flight, so
+    the step's fraction s at which it reaches l is found by bisection on the step itself
+    (`step` over s dt from x0, the inputs held); there the jump map is applied (`snap_taut`,
+    the quadrotor's correction to exactly l is of the bisection's size) and the rest of the
+    step, (1 - s) dt, is flown taut. x gets the end of the step (the loop then restores the
+    constraints); returns the impulse and the energy lost at the contact. Without this, the
+    snap came at the step's end with the quadrotor pulled back by the overshoot (|n . dv| dt,
+    millimetres): the energy lost depended on dt and the centre of mass jumped."""
+    l = p[P_L]
+    lo, hi = 0.0, 1.0
+    for _ in range(SNAP_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        for j in range(x0.shape[0]):
+            trial[j] = x0[j]
+        step(trial, u, speed_cmd, wind, 1, p, fp, mid * dt)
+        ex, ey, ez = trial[0] - trial[19], trial[1] - trial[20], trial[2] - trial[21]
+        if math.sqrt(ex * ex + ey * ey + ez * ez) >= l:
+            hi = mid
+        else:
+            lo = mid
+    for j in range(x0.shape[0]):
+        x[j] = x0[j]
+    step(x, u, speed_cmd, wind, 1, p, fp, hi * dt)
+    normalise_constraints(x)
+    line_of_slack(x)
+    impulse, energy = snap_taut(x, p)
+    rest = dt - hi * dt
+    if rest > 0.0:
+        step(x, u, speed_cmd, wind, 0, p, fp, rest)
     return impulse, energy
 
 

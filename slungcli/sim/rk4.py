@@ -67,7 +67,7 @@ from slungcli.sim.flight_plant import (
     measure,
     quad_drag,
     quad_slots_from_taut,
-    snap_taut,
+    snap_within_step,
     taut_tension_n,
     wrench,
 )
@@ -186,6 +186,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
         hybrid = fp[FP_HYBRID] != 0.0
         noise_row0 = fl.noise_row0
         wind = np.zeros(6)
+        x0, trial = np.zeros(N_FLIGHT_STATE), np.zeros(N_FLIGHT_STATE)  # a slack step's start
     n_ref = ref_table.shape[0]
     l = p[P_L]
     last = min(step_end, n_steps + 1)
@@ -316,9 +317,13 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             step(x, u, p, dt)  # the C kernel: rk4_step(x, u, p, dt, k1, k2, k3, k4, xt)
             status = _check_state(x, p, tolerances[T_STOP_ABOVE] != 0.0)
         else:
+            if work[W_SLACK] != 0.0:
+                for j in range(N_FLIGHT_STATE):
+                    x0[j] = x[j]
             fstep(x, u, work[W_SPEED_CMD], wind, slack, p, fp, dt)
             status = _flight_after_step(i, x, p, fl, events, carry,
-                                        tolerances[T_STOP_ABOVE] != 0.0)
+                                        tolerances[T_STOP_ABOVE] != 0.0,
+                                        (x0, u, wind, dt, fstep, trial))
         if status != ST_RUNNING:
             carry[C_STATUS] = status
             carry[C_STEP] = i + 1
@@ -480,10 +485,12 @@ def _flight_sample(row: np.ndarray, x: np.ndarray, wind: np.ndarray, thrust: flo
 
 
 def _flight_after_step(i: int, x: np.ndarray, p: np.ndarray, fl: Flight, events: np.ndarray,
-                       carry: np.ndarray, stop_on_load_above: bool) -> int:
+                       carry: np.ndarray, stop_on_load_above: bool, held: tuple) -> int:
     """After step i: the constraints restored (taut) or the line between the bodies (slack),
-    and a snap where the slack cable has reached its length with the bodies separating; then
-    the ground and the divergence checks. Returns the status."""
+    and, where the slack cable has reached its length with the bodies separating, the step
+    flown again with the snap at the contact (`snap_within_step`; held: the step's start x0,
+    the control, the wind, dt, the step function and a buffer); then the ground and the
+    divergence checks. Returns the status."""
     fp, work = fl.fp, fl.work
     l = p[P_L]
     normalise_constraints(x)
@@ -492,7 +499,11 @@ def _flight_after_step(i: int, x: np.ndarray, p: np.ndarray, fl: Flight, events:
         separating = ((x[0] - x[19]) * (x[3] - x[22]) + (x[1] - x[20]) * (x[4] - x[23])
                       + (x[2] - x[21]) * (x[5] - x[24]))
         if d >= l and separating > 0.0:
-            impulse, energy = snap_taut(x, p)
+            x0, u, wind, dt, fstep, trial = held
+            impulse, energy = snap_within_step(x0, x, u, work[W_SPEED_CMD], wind, p, fp, dt,
+                                               fstep, trial)
+            normalise_constraints(x)
+            quad_slots_from_taut(x, l)
             work[W_SLACK] = 0.0
             _event(events, carry, i + 1, EV_SNAP, impulse)
             _event(events, carry, i + 1, EV_SNAP_ENERGY, energy)
