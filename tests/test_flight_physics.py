@@ -617,13 +617,14 @@ def _array_fields(record: RunRecord) -> dict[str, np.ndarray]:
 
 
 def _everything(seed: int = 3) -> slung.Mission:
-    """Scenario 1 with every feature: rotors (they saturate), quadrotor and load drag, the
-    hybrid cable (the load thrown down at 4 m/s on a near-horizontal cable: slack from about 1.1
-    s, snaps from 1.3 s; the load may rise above the quadrotor), mean wind, a gust and Dryden
-    turbulence, every sensor, a 500 Hz controller with a wrong model of the vehicle, a ground
+    """Scenario 1 with every feature: rotors (they saturate) and their drag, quadrotor and load
+    drag, the hybrid cable (the load thrown down at 4 m/s on a near-horizontal cable: slack from
+    about 1.1 to 1.4 s, snaps after; the load may rise above the quadrotor), mean wind, a gust and
+    Dryden turbulence, every sensor, a 500 Hz controller with a wrong model of the vehicle, a ground
     (reached at about 2 s: the run stops before)."""
     return slung.scenario(1).with_values({
-        "vehicle.rotors": {**ROTORS, "max_speed_radps": 2500.0},
+        "vehicle.rotors": {**ROTORS, "max_speed_radps": 2500.0, "drag_coefficient": 2.0e-5,
+                           "inflow_coefficient": 4.0e-5},
         "vehicle.drag": {"quad_coefficients": [0.01, 0.01, 0.02],
                          "load_drag_coefficient": 0.47, "load_area_m2": 0.01},
         "cable.model": "hybrid",

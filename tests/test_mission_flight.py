@@ -112,7 +112,8 @@ def test_the_dataclasses_have_the_fixed_names_fields_and_defaults() -> None:
     missing = dataclasses.MISSING
     assert _fields(Rotors) == [(n, missing) for n in (
         "layout", "arm_length_m", "thrust_coefficient", "torque_coefficient", "min_speed_radps",
-        "max_speed_radps", "time_constant_s")]
+        "max_speed_radps", "time_constant_s")] + [
+            ("drag_coefficient", 0.0), ("inflow_coefficient", 0.0)]
     assert _fields(Drag) == [("quad_coefficients", None), ("load_drag_coefficient", None),
                              ("load_area_m2", None)]
     assert _fields(Cable) == [("model", "hybrid")]

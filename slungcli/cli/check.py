@@ -114,6 +114,9 @@ def _flight_lines(report, m) -> list[str]:
                          f"({', '.join(f'{c:.4g}' for c in fc.equilibrium_m)}) m, offset "
                          f"({', '.join(f'{c:+.4g}' for c in dz)}) m from the reference; "
                          f"linearised there")
+    if fc is not None and fc.rotor_drag is not None:
+        lines.append(f"rotor drag: k_d {fc.rotor_drag[0]:g}, k_z {fc.rotor_drag[1]:g} kg/rad, "
+                     f"linear in the hubs' air velocity: in the linearisation")
     if report.drag:
         lines.append("drag: quadratic in airspeed, no linear term at hover in still air")
     if report.left_out:
@@ -139,6 +142,8 @@ def _flight_json(report) -> dict:
             "equilibrium_m": fc.equilibrium_m.tolist(),
             "offset_m": fc.offset_m.tolist(),
             "model_mismatch": list(fc.model_mismatch),
+            "rotor_drag": None if fc.rotor_drag is None else {
+                "drag_coefficient": fc.rotor_drag[0], "inflow_coefficient": fc.rotor_drag[1]},
         }
     if report.drag:
         doc["drag_linear_at_hover"] = False

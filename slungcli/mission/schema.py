@@ -167,7 +167,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "gravity_mps2": Key("number", "g, m/s^2", default=9.81, rule="positive",
                             range=Range(0.1, 100.0, "m/s^2")),
         "rotors": Key("map", "four rotors with motor limits and lag (absent: thrust and torque "
-                      "as commanded; present: every key of it given)"),
+                      "as commanded; present: every key of it given but the rotor drag's)"),
         "drag": Key("map", "aerodynamic drag (absent, or a key of it absent: no drag of that "
                     "kind)"),
     },
@@ -190,6 +190,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                range=Range(0.0, 1e4, "rad/s", lo_open=True)),
         "time_constant_s": Key("number", "tau_m of the first-order motor lag w' = (w_cmd - w) "
                                "/ tau_m, s", True, rule="positive", range=Range(1e-4, 10.0, "s")),
+        # RotorPy's rotor drag (H-force) and induced inflow; its hummingbird: 1.19e-4, 2.32e-4
+        "drag_coefficient": Key("number", "k_d: each rotor's in-plane drag -w k_d times its "
+                                "hub's air-relative velocity (body x, y), at the hub, kg/rad",
+                                default=0.0, rule="nonneg", range=Range(0.0, 0.1, "kg/rad")),
+        "inflow_coefficient": Key("number", "k_z: each rotor's induced-inflow force -w k_z times "
+                                  "its hub's air-relative velocity along body z, kg/rad",
+                                  default=0.0, rule="nonneg", range=Range(0.0, 0.1, "kg/rad")),
     },
     "vehicle.drag": {
         # no '|' in a doc: it goes into a Markdown table

@@ -38,7 +38,9 @@ class MissionError(ValueError):
 class Rotors:
     """vehicle.rotors: four rotors (RotorPy's model, REALISM.md "Rotors and motors"): thrust
     k w^2 and yaw reaction k_m w^2 per rotor, w' = (w_cmd - w) / tau_m, w_cmd clipped to
-    [min_speed_radps, max_speed_radps]. All keys are required when the section is present."""
+    [min_speed_radps, max_speed_radps]; the rotor drag -w_i diag(k_d, k_d, k_z) v_i at each hub
+    (v_i its air-relative velocity, body axes). All keys but the drag's are required when the
+    section is present."""
 
     layout: str  # "x" (rotors at 45, 135, 225, 315 deg) | "plus" (0, 90, 180, 270 deg)
     arm_length_m: float
@@ -47,6 +49,9 @@ class Rotors:
     min_speed_radps: float
     max_speed_radps: float
     time_constant_s: float  # tau_m, first-order motor lag
+    # rotor drag -w_i diag(k_d, k_d, k_z) v_i at each hub (RotorPy's H-force, induced inflow)
+    drag_coefficient: float = 0.0  # k_d, kg/rad
+    inflow_coefficient: float = 0.0  # k_z, kg/rad
 
     @property
     def max_thrust_n(self) -> float:

@@ -69,6 +69,67 @@ static inline int quad_drag(const double *x, double vqx, double vqy, double vqz,
     return 1;
 }
 
+/* flight_plant._rotor_position: rotor i's hub in body x, y */
+static inline void rotor_position(int i, double d, const double *fp, double *rx, double *ry) {
+    if (fp[FP_PLUS] != 0.0) {
+        switch (i) {
+        case 0: *rx = d; *ry = 0.0; return;
+        case 1: *rx = 0.0; *ry = d; return;
+        case 2: *rx = -d; *ry = 0.0; return;
+        default: *rx = 0.0; *ry = -d; return;
+        }
+    }
+    double s = d * ROTOR_SIN_45;
+    switch (i) {
+    case 0: *rx = s; *ry = s; return;
+    case 1: *rx = -s; *ry = s; return;
+    case 2: *rx = -s; *ry = -s; return;
+    default: *rx = s; *ry = -s; return;
+    }
+}
+
+/* flight_plant.rotor_drag: 1 and out = (force inertial 3, moment body 3), else 0 */
+static inline int rotor_drag(const double *x, double vqx, double vqy, double vqz,
+                             const double *wind, const double *fp, double *out) {
+    double kd = fp[FP_ROTOR_KD], kz = fp[FP_ROTOR_KZ];
+    if (fp[FP_ROTORS] == 0.0 || (kd == 0.0 && kz == 0.0)) return 0;
+    double ax, ay, az;
+    to_body(x, vqx - wind[0], vqy - wind[1], vqz - wind[2], &ax, &ay, &az);
+    double ox = x[16], oy = x[17], oz = x[18];
+    double d = fp[FP_ARM_M];
+    double hx = 0.0, hy = 0.0, hz = 0.0, mx = 0.0, my = 0.0, mz = 0.0;
+    int i;
+    for (i = 0; i < 4; i++) {
+        double rx, ry;
+        rotor_position(i, d, fp, &rx, &ry);
+        double vx = ax - oz * ry, vy = ay + oz * rx, vz = az + (ox * ry - oy * rx);
+        double w = x[25 + i];
+        double fx = -w * kd * vx, fy = -w * kd * vy, fz = -w * kz * vz;
+        hx = hx + fx; hy = hy + fy; hz = hz + fz;
+        mx = mx + ry * fz; my = my - rx * fz; mz = mz + (rx * fy - ry * fx);
+    }
+    from_body(x, hx, hy, hz, &out[0], &out[1], &out[2]);
+    out[3] = mx; out[4] = my; out[5] = mz;
+    return 1;
+}
+
+/* flight_plant.quad_air_force: 1 and d (inertial) when the air pushes the quadrotor, else 0 */
+static inline int quad_air_force(const double *x, double vqx, double vqy, double vqz,
+                                 const double *wind, const double *fp, double *d) {
+    double dq[3], rd[6];
+    int has_dq = quad_drag(x, vqx, vqy, vqz, wind, fp, dq);
+    if (!rotor_drag(x, vqx, vqy, vqz, wind, fp, rd)) {
+        if (has_dq) { d[0] = dq[0]; d[1] = dq[1]; d[2] = dq[2]; }
+        return has_dq;
+    }
+    if (!has_dq) {
+        d[0] = rd[0]; d[1] = rd[1]; d[2] = rd[2];
+    } else {
+        d[0] = dq[0] + rd[0]; d[1] = dq[1] + rd[1]; d[2] = dq[2] + rd[2];
+    }
+    return 1;
+}
+
 /* flight_plant.load_force: 1 and fl when there is load drag, else 0 */
 static inline int load_force(const double *x, const double *wind, const double *fp,
                              double *fl) {
@@ -96,6 +157,11 @@ void slung_flight_derivative(const double *x, const double *u, const double *spe
     double dq[3], fl[3];
     if (quad_drag(x, vqx, vqy, vqz, wind, fp, dq)) {
         Fx = Fx + dq[0]; Fy = Fy + dq[1]; Fz = Fz + dq[2];
+    }
+    double rd[6];
+    if (rotor_drag(x, vqx, vqy, vqz, wind, fp, rd)) {
+        Fx = Fx + rd[0]; Fy = Fy + rd[1]; Fz = Fz + rd[2];
+        tau_x = tau_x + rd[3]; tau_y = tau_y + rd[4]; tau_z = tau_z + rd[5];
     }
     int has_fl = load_force(x, wind, fp, fl);
     int j;

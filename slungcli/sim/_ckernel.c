@@ -48,7 +48,7 @@ enum { ST_CRASHED_LOAD = 4, ST_CRASHED_QUAD = 5 };
 enum { FP_ON, FP_ROTORS, FP_DRAG, FP_HYBRID, FP_WIND, FP_TURBULENCE, FP_SENSORS, FP_GROUND,
        FP_PLUS, FP_ARM_M, FP_KT, FP_KM, FP_WMIN, FP_WMAX, FP_TAU_S, FP_CQX, FP_CQY, FP_CQZ,
        FP_LOAD_DRAG, FP_RHO, FP_GROUND_Z, FP_CONTROL_EVERY, FP_DELAY_STEPS, FP_SIG_POS,
-       FP_SIG_VEL, FP_SIG_DIR, FP_SIG_ATT, FP_SIG_RATE };
+       FP_SIG_VEL, FP_SIG_DIR, FP_SIG_ATT, FP_SIG_RATE, FP_ROTOR_KD = 31, FP_ROTOR_KZ = 32 };
 #define N_FLIGHT_STATE 29
 #define N_SENSOR_NOISE 18
 #define N_MEASURED 22
@@ -347,7 +347,7 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
                 tension = 0.0;
             } else {
                 double dq[3], flf[3];
-                int has_dq = quad_drag(x, x[22], x[23], x[24], wind, fp, dq);
+                int has_dq = quad_air_force(x, x[22], x[23], x[24], wind, fp, dq);
                 int has_fl = load_force(x, wind, fp, flf);
                 tension = taut_tension(x, thrust, has_dq ? dq : NULL, has_fl ? flf : NULL, p);
                 if (hybrid && tension <= 0.0) work[W_SLACK] = 1.0;

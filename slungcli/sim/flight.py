@@ -37,7 +37,9 @@ FP_SIG_POS, FP_SIG_VEL, FP_SIG_DIR, FP_SIG_ATT, FP_SIG_RATE = range(23, 28)
 # turbulence (environment.wind.turbulence): the W20 wind speed of the intensity (m/s), or,
 # when sigma_mps / length_scale_m are given, those (FP_TURB_W20 = 0 then)
 FP_TURB_W20, FP_TURB_SIGMA, FP_TURB_LENGTH = range(28, 31)
-N_FP = 31
+# rotor drag (vehicle.rotors.drag_coefficient, inflow_coefficient: RotorPy's k_d, k_z, kg/rad)
+FP_ROTOR_KD, FP_ROTOR_KZ = 31, 32
+N_FP = 33
 
 # --- the extended state ----------------------------------------------------------------------
 QUAD_POSITION, QUAD_VELOCITY = slice(19, 22), slice(22, 25)

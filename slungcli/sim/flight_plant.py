@@ -24,11 +24,15 @@ from collections.abc import Callable
 import numpy as np
 
 from slungcli.sim.flight import (
+    FP_ARM_M,
     FP_CQX,
     FP_CQY,
     FP_CQZ,
     FP_DRAG,
     FP_LOAD_DRAG,
+    FP_PLUS,
+    FP_ROTOR_KD,
+    FP_ROTOR_KZ,
     FP_ROTORS,
     FP_SIG_ATT,
     FP_SIG_DIR,
@@ -49,6 +53,7 @@ from slungcli.sim.model import (
     taut_derivative,
     to_body,
 )
+from slungcli.sim.rotors import SIN_45
 
 
 def from_body(x: np.ndarray, bx: float, by: float, bz: float) -> tuple[float, float, float]:
@@ -96,6 +101,55 @@ def quad_drag(x: np.ndarray, vqx: float, vqy: float, vqz: float, wind: np.ndarra
                      -speed * fp[FP_CQZ] * abz)
 
 
+def rotor_drag(x: np.ndarray, vqx: float, vqy: float, vqz: float, wind: np.ndarray,
+               fp: np.ndarray) -> tuple[float, float, float, float, float, float] | None:
+    """The rotors' drag (RotorPy's H-force and induced inflow, REALISM.md "Rotors and motors"):
+    rotor i at r_i (body, in the rotor plane) with the local air velocity v_i = v_a + Omega x r_i
+    (body axes, v_a = V_q - w) feels H_i = -w_i diag(k_d, k_d, k_z) v_i at its hub. Returns the
+    sum of the H_i in the inertial frame and their moment sum r_i x H_i in body axes; None
+    without rotors or with both coefficients zero."""
+    kd, kz = fp[FP_ROTOR_KD], fp[FP_ROTOR_KZ]
+    if fp[FP_ROTORS] == 0.0 or (kd == 0.0 and kz == 0.0):
+        return None
+    ax, ay, az = to_body(x, vqx - wind[0], vqy - wind[1], vqz - wind[2])
+    ox, oy, oz = x[16], x[17], x[18]
+    d = fp[FP_ARM_M]
+    hx, hy, hz, mx, my, mz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for i in range(4):
+        rx, ry = _rotor_position(i, d, fp)
+        # v_i = v_a + Omega x r_i, r_i = (rx, ry, 0)
+        vx, vy, vz = ax - oz * ry, ay + oz * rx, az + (ox * ry - oy * rx)
+        w = x[25 + i]
+        fx, fy, fz = -w * kd * vx, -w * kd * vy, -w * kz * vz
+        hx, hy, hz = hx + fx, hy + fy, hz + fz
+        # r_i x H_i
+        mx, my, mz = mx + ry * fz, my - rx * fz, mz + (rx * fy - ry * fx)
+    fx, fy, fz = from_body(x, hx, hy, hz)
+    return fx, fy, fz, mx, my, mz
+
+
+def _rotor_position(i: int, d: float, fp: np.ndarray) -> tuple[float, float]:
+    """Rotor i's hub in body x, y (sim/rotors.py's geometry: x layout at 45, 135, 225, 315 deg,
+    plus at 0, 90, 180, 270 deg)."""
+    if fp[FP_PLUS] != 0.0:
+        return ((d, 0.0), (0.0, d), (-d, 0.0), (0.0, -d))[i]
+    s = d * SIN_45
+    return ((s, s), (-s, s), (-s, -s), (s, -s))[i]
+
+
+def quad_air_force(x: np.ndarray, vqx: float, vqy: float, vqz: float, wind: np.ndarray,
+                   fp: np.ndarray) -> tuple[float, float, float] | None:
+    """The air's force on the quadrotor (its drag and its rotors' drag, inertial), or None
+    when there is none: what the taut cable's tension sees besides the thrust."""
+    dq = quad_drag(x, vqx, vqy, vqz, wind, fp)
+    rd = rotor_drag(x, vqx, vqy, vqz, wind, fp)
+    if rd is None:
+        return dq
+    if dq is None:
+        return rd[0], rd[1], rd[2]
+    return dq[0] + rd[0], dq[1] + rd[1], dq[2] + rd[2]
+
+
 def load_force(x: np.ndarray, wind: np.ndarray, fp: np.ndarray
                ) -> tuple[float, float, float] | None:
     """The load's drag -1/2 rho C_d A |v_l - w| (v_l - w), or None without load drag."""
@@ -119,6 +173,10 @@ def flight_derivative(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray, wind:
     dq = quad_drag(x, vqx, vqy, vqz, wind, fp)
     if dq is not None:
         Fx, Fy, Fz = Fx + dq[0], Fy + dq[1], Fz + dq[2]
+    rd = rotor_drag(x, vqx, vqy, vqz, wind, fp)
+    if rd is not None:
+        Fx, Fy, Fz = Fx + rd[0], Fy + rd[1], Fz + rd[2]
+        tau_x, tau_y, tau_z = tau_x + rd[3], tau_y + rd[4], tau_z + rd[5]
     fl = load_force(x, wind, fp)
     if slack:
         m_q, m_l, g = p[P_MQ], p[P_ML], p[P_G]

@@ -32,6 +32,8 @@ from slungcli.sim.flight import (
     FP_ON,
     FP_PLUS,
     FP_RHO,
+    FP_ROTOR_KD,
+    FP_ROTOR_KZ,
     FP_ROTORS,
     FP_SENSORS,
     FP_SIG_ATT,
@@ -93,6 +95,8 @@ def flight_parameters(mission: Mission) -> np.ndarray:
                                               rotors.torque_coefficient)
         fp[FP_WMIN], fp[FP_WMAX], fp[FP_TAU_S] = (rotors.min_speed_radps,
                                                   rotors.max_speed_radps, rotors.time_constant_s)
+        fp[FP_ROTOR_KD] = _get(rotors, "drag_coefficient", 0.0)
+        fp[FP_ROTOR_KZ] = _get(rotors, "inflow_coefficient", 0.0)
     rho = _get(env, "air_density_kgpm3", 1.225)
     fp[FP_RHO] = rho
     if drag is not None:

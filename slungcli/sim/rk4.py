@@ -65,7 +65,7 @@ from slungcli.sim.flight_plant import (
     line_of_slack,
     load_force,
     measure,
-    quad_drag,
+    quad_air_force,
     quad_slots_from_taut,
     snap_within_step,
     taut_tension_n,
@@ -226,7 +226,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
                 tension = 0.0
             else:
                 vqx, vqy, vqz = x[22], x[23], x[24]
-                tension = taut_tension_n(x, thrust, quad_drag(x, vqx, vqy, vqz, wind, fp),
+                tension = taut_tension_n(x, thrust, quad_air_force(x, vqx, vqy, vqz, wind, fp),
                                          load_force(x, wind, fp), p)
                 if hybrid and tension <= 0.0:
                     work[W_SLACK] = 1.0  # the cable cannot push: both bodies fly freely

@@ -29,8 +29,11 @@ Its eigenvalues z are stable iff |z| < 1; they are reported as s = ln(z) / T_c a
 largest real part and the swing mode keep their continuous-time meaning.
 
 Drag: quadratic in the airspeed, so at hover in still air its linearisation is zero (left in the
-plant, it changes nothing). Wind (mean, gusts, turbulence) and sensor noise are left out: the
-check is about the still-air equilibrium.
+plant, it changes nothing). The rotors' drag (vehicle.rotors.drag_coefficient, inflow_coefficient:
+-w_i diag(k_d, k_d, k_z) v_i at each hub) is linear in the hubs' air velocity: it is in the plant
+and in the linearisation, damping the translation (4 w k_d, 4 w k_z per m/s) and the body rates
+(the hubs' velocity Omega x r_i, with its moment r_i x H_i). Wind (mean, gusts, turbulence)
+and sensor noise are left out: the check is about the still-air equilibrium.
 """
 
 from __future__ import annotations
@@ -66,6 +69,7 @@ class FlightCheck:
     offset_m: np.ndarray  # equilibrium - reference
     model_mismatch: tuple[str, ...]  # e.g. "load_mass_kg 0.2 (true 0.146)"
     zero_modes: int  # |z| < ZERO_Z (delay line), not in the eigenvalue list
+    rotor_drag: tuple[float, float] | None = None  # (k_d, k_z), kg/rad; None: no rotor drag
 
 
 def needs_flight_check(mission: Mission) -> bool:
@@ -306,6 +310,13 @@ def linearise(mission: Mission, reference_m: np.ndarray, chart):
     return A, B, K, loop, d_eq, v_eq
 
 
+def _rotor_drag(fp: np.ndarray) -> tuple[float, float] | None:
+    from slungcli.sim.flight import FP_ROTOR_KD, FP_ROTOR_KZ
+
+    kd, kz = float(fp[FP_ROTOR_KD]), float(fp[FP_ROTOR_KZ])
+    return (kd, kz) if kd != 0.0 or kz != 0.0 else None
+
+
 def _cannot_hover(mission: Mission, fp: np.ndarray) -> bool:
     """The weight outside the four rotors' thrust range [4 k w_min^2, 4 k w_max^2]: no hover."""
     from slungcli.sim.rotors import rotor_thrust_limits_n
@@ -362,6 +373,7 @@ def check_flight(mission: Mission, reference_m: np.ndarray, chart
         hover_speed_radps=float(v_eq.mean()) if loop.rotors else None,
         hover_saturated=bool(loop.saturated), reference_m=reference_m,
         equilibrium_m=equilibrium, offset_m=equilibrium - reference_m,
-        model_mismatch=_mismatch(mission), zero_modes=zero_modes)
+        model_mismatch=_mismatch(mission), zero_modes=zero_modes,
+        rotor_drag=_rotor_drag(loop.fp) if loop.rotors else None)
     # the swing share over the 15 reduced coordinates (rotor speeds are in rad/s, hundreds)
     return s, vectors[:15], flight
