@@ -388,24 +388,32 @@ def test_motor_speeds_in_a_run_follow_the_configured_time_constant():
 
 
 def test_the_dryden_turbulence_in_the_loop_has_the_standards_sigma_and_correlation():
-    """A 900 s hover in a 20 m/s mean wind with moderate turbulence and no drag (the wind acts
-    on nothing, so the hover stays put and the airspeed is the mean wind's 20 m/s, well above
-    the 1 m/s floor). The quadrotor hovers 3.65 m above the ground: MIL-F-8785C low altitude
-    gives L_u = L_v = 27.3 m, L_w = 3.65 m, sigma_u = sigma_v = 3.02 m/s, sigma_w = 1.54 m/s.
+    """A 900 s hover in a 20 m/s mean wind from a heading of 120 deg (from x towards y) with
+    moderate turbulence and no drag (the wind acts on nothing, so the hover stays put and the
+    airspeed is the mean wind's 20 m/s, well above the 1 m/s floor). The quadrotor hovers 3.65 m
+    above the ground: MIL-F-8785C low altitude gives L_u = L_v = 27.3 m, L_w = 3.65 m, sigma_u =
+    sigma_v = 3.02 m/s, sigma_w = 1.54 m/s. u is along the mean wind, v across it (issue 17):
+    the logged wind minus the mean is projected on those axes and z.
 
-    The logged wind minus the mean: each axis' standard deviation within 10% of sigma. The
+    Each component's standard deviation within 10% of sigma. The
     run is 660 L_u / V long: the relative error of a sample standard deviation is about
     sqrt(L / (2 V T)) = 2.8% for u (less for v and w), so 10% is over 3 of them, while a wrong
     sigma formula (or the wrong intensity) misses by more. The correlation at a lag of L / V,
     exp(-1) for u and exp(-1) / 2 for v and w (the Fourier pairs of the Dryden spectra), checks
-    that the filters use this L and V; within 0.08 (about 2.5 standard errors)."""
+    that the filters use this L and V; within 0.08 (about 2.5 standard errors). With u along x
+    instead, the along-wind correlation would be cos^2 120 exp(-1) + sin^2 120 exp(-1) / 2 =
+    0.23, outside that."""
     from slungcli.sim.flight_setup import flight_parameters
     from slungcli.sim.wind import dryden_scales
 
     mean_mps, ground_m, duration_s = 20.0, -5.0, 900.0
+    heading = math.radians(120.0)
+    along = np.array([math.cos(heading), math.sin(heading), 0.0])
+    across = np.array([-math.sin(heading), math.cos(heading), 0.0])
+    mean = mean_mps * along
     m = _hover3(**{"sim.duration_s": duration_s, "sim.seed": 4, "environment": {
         "ground_altitude_m": ground_m, "wind": {
-            "mean_mps": [mean_mps, 0.0, 0.0],
+            "mean_mps": mean.tolist(),
             "turbulence": {"model": "dryden", "intensity": "moderate"}}}})
     result = simulate(m)
     assert result.status == "ok"
@@ -423,7 +431,7 @@ def test_the_dryden_turbulence_in_the_loop_has_the_standards_sigma_and_correlati
     np.testing.assert_allclose(dryden_scales(h, flight_parameters(m)),
                                (l_uv, l_uv, l_w, sigma_uv, sigma_uv, sigma_w), rtol=1e-12)
     assert l_uv / mean_mps * 600 < duration_s
-    turbulence = rec.wind_at_quad_mps - [mean_mps, 0.0, 0.0]
+    turbulence = (rec.wind_at_quad_mps - mean) @ np.column_stack([along, across, [0, 0, 1]])
     np.testing.assert_array_equal(rec.wind_at_load_mps, rec.wind_at_quad_mps)
     ratio = turbulence.std(axis=0) / [sigma_uv, sigma_uv, sigma_w]
     np.testing.assert_allclose(ratio, 1.0, atol=0.10)
@@ -619,12 +627,12 @@ def _array_fields(record: RunRecord) -> dict[str, np.ndarray]:
 def _everything(seed: int = 3) -> slung.Mission:
     """Scenario 1 with every feature: rotors (they saturate) and their drag, quadrotor and load
     drag, the hybrid cable (the load thrown down at 4 m/s on a near-horizontal cable: slack from
-    about 1.1 to 1.4 s, snaps after; the load may rise above the quadrotor), mean wind, a gust and
+    about 1.1 s, snaps from 1.3 s; the load may rise above the quadrotor), mean wind, a gust and
     Dryden turbulence, every sensor, a 500 Hz controller with a wrong model of the vehicle, a ground
     (reached at about 2 s: the run stops before)."""
     return slung.scenario(1).with_values({
-        "vehicle.rotors": {**ROTORS, "max_speed_radps": 2500.0, "drag_coefficient": 2.0e-5,
-                           "inflow_coefficient": 4.0e-5},
+        "vehicle.rotors": {**ROTORS, "max_speed_radps": 2500.0, "drag_coefficient": 1.0e-5,
+                           "inflow_coefficient": 2.0e-5},
         "vehicle.drag": {"quad_coefficients": [0.01, 0.01, 0.02],
                          "load_drag_coefficient": 0.47, "load_area_m2": 0.01},
         "cable.model": "hybrid",

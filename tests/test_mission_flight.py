@@ -172,7 +172,8 @@ def test_every_new_key_is_accepted_with_the_values_given(full_dict) -> None:
     assert m.sensors == Sensors(0.002, 0.01, 0.01, 0.002, 0.005, 0.005)
     assert m.controller.rate_hz == 500.0
     assert m.controller.model == ControllerModel(1.05, 0.2, 0.7)
-    assert m.warnings == ()
+    # moderate turbulence in a 3 m/s wind: sigma_u / V = 1.003 at rest (issue 17)
+    assert [w.split(":")[0] for w in m.warnings] == ["environment.wind.turbulence"]
     # the types the kernel reads: floats and tuples, never ints or lists
     assert isinstance(m.vehicle.rotors.max_speed_radps, float)
     assert isinstance(m.controller.rate_hz, float)

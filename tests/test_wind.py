@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
+import slungcli as slung
 from slungcli.sim import flight, kernel, wind
 from slungcli.sim.flight import FP_TURB_LENGTH, FP_TURB_SIGMA, FP_TURB_W20, N_FP, N_WORK
 
@@ -342,13 +343,47 @@ def test_gusts_add_and_no_wind_is_zero():
         wind.gust_wind(np.arange(3.0), _wind((0.0, 0.0, 0.0), (1.0, 0.0, (1.0, 0.0, 0.0))))
 
 
+def test_the_along_wind_component_has_us_correlation_and_the_cross_wind_vs():
+    """Issue 17: u along the mean wind. turbulence_series (C and Python) with flight_setup's
+    direction of a mean wind at 120 deg: over 400 000 steps the
+    correlation at a lag of L / V is exp(-1) along the wind (u's first-order form) and
+    exp(-1) / 2 across it (v's second-order form), within 0.04 (about 3 standard errors); the
+    two Python and C series are the same bits."""
+    from slungcli.sim.flight_setup import flight_parameters
+
+    heading = math.radians(120.0)
+    along = np.array([math.cos(heading), math.sin(heading)])
+    across = np.array([-math.sin(heading), math.cos(heading)])
+    m = slung.scenario(3).with_values({"environment": {"wind": {
+        "mean_mps": [*(5.0 * along), 0.0],
+        "turbulence": {"model": "dryden", "sigma_mps": 1.0, "length_scale_m": 10.0}}}})
+    fp = flight_parameters(m)
+    v, dt, n = 5.0, 0.01, 400_000
+    noise = np.random.default_rng(11).standard_normal((n, 3))
+    out = (C_SERIES or wind.turbulence_series)(np.zeros(N_WORK), noise, 20.0, v, fp, dt)
+    np.testing.assert_array_equal(
+        wind.turbulence_series(np.zeros(N_WORK), noise[:2000], 20.0, v, fp, dt), out[:2000])
+    lag = round(10.0 / v / dt)
+
+    def correlation(x: np.ndarray) -> float:
+        x = x - x.mean()
+        return float(x[:-lag] @ x[lag:] / (x @ x))
+
+    u, w_cross = out[:, :2] @ along, out[:, :2] @ across
+    assert correlation(u) == pytest.approx(math.exp(-1.0), abs=0.04)
+    assert correlation(w_cross) == pytest.approx(math.exp(-1.0) / 2.0, abs=0.04)
+    np.testing.assert_allclose([u.std(), w_cross.std()], 1.0, atol=0.05)
+
+
 @pytest.mark.fallback
 def test_c_header_slots_are_flight_py_slots():
     """_cwind.h names sim/flight.py's slots under its own names: the numbers must agree."""
     header = (Path(wind.__file__).parent / "_cwind.h").read_text()
     slots = {name: int(value) for name, value in re.findall(r"(WIND_\w+) = (\d+)", header)}
     assert slots == {"WIND_FP_W20": flight.FP_TURB_W20, "WIND_FP_SIGMA": flight.FP_TURB_SIGMA,
-                     "WIND_FP_LENGTH": flight.FP_TURB_LENGTH, "WIND_W_TURB0": flight.W_TURB.start,
+                     "WIND_FP_LENGTH": flight.FP_TURB_LENGTH,
+                     "WIND_FP_DIR_X": flight.FP_TURB_DIR_X, "WIND_FP_DIR_Y": flight.FP_TURB_DIR_Y,
+                     "WIND_W_TURB0": flight.W_TURB.start,
                      "WIND_W_OUT0": flight.W_TURB_OUT.start}
     assert flight.W_TURB.stop - flight.W_TURB.start == 5
     assert flight.W_TURB_OUT.stop - flight.W_TURB_OUT.start == 3

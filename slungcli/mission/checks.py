@@ -432,6 +432,47 @@ def _warn_thrust_to_weight(d: _Draft) -> list[str]:
             f"{what} (usual: {_fmt_num(MIN_THRUST_TO_WEIGHT)} or more; 2 for a delivery drone)"]
 
 
+def _warn_frozen_turbulence(d: _Draft) -> list[str]:
+    from slungcli.sim.flight import FP_TURB_LENGTH, FP_TURB_SIGMA, FP_TURB_W20, N_FP
+    from slungcli.sim.wind import V_MIN_MPS, dryden_scales
+
+    wind = d.environment.wind if d.environment is not None else None
+    turbulence = wind.turbulence if wind is not None else None
+    if turbulence is None:
+        return []
+    # at rest (a hover, and the ends of a path or of the waypoints) the airspeed is the mean
+    # wind's; sigma_u at the quadrotor's height there (the final point, l above the load)
+    ref = d.reference
+    final = (ref.position_m if isinstance(ref, HoverReference) else ref.waypoints_m[-1]
+             if isinstance(ref, WaypointsReference) else ref.final_m)
+    ground = d.environment.ground_altitude_m or 0.0
+    fp = [0.0] * N_FP
+    if turbulence.intensity is not None:
+        fp[FP_TURB_W20] = turbulence.w20_mps
+    else:
+        fp[FP_TURB_SIGMA], fp[FP_TURB_LENGTH] = turbulence.sigma_mps, turbulence.length_scale_m
+    l_u, _, _, sigma_u, _, _ = dryden_scales(final[2] + d.vehicle.cable_length_m - ground, fp)
+    mean = math.sqrt(sum(c * c for c in wind.mean_mps))
+    # below V_MIN_MPS the filters run at the floor, not at the airspeed: warned too
+    floor = max(FROZEN_TURBULENCE_SPEEDS * sigma_u, V_MIN_MPS)
+    if mean >= floor:
+        return []
+    v = max(mean, V_MIN_MPS)
+    return [f"environment.wind.turbulence: at rest the airspeed is the mean wind's "
+            f"{_fmt_num(mean)} m/s, where Dryden's frozen turbulence does not hold: it needs "
+            f"sigma_u / V below {_fmt_num(1.0 / FROZEN_TURBULENCE_SPEEDS)}, and sigma_u / V = "
+            f"{sigma_u / v:.3g} at V = {_fmt_num(v)} m/s (the floor is {_fmt_num(V_MIN_MPS)} "
+            f"m/s; the gusts change over L_u / V = {l_u / v:.3g} s): read it as a slow random "
+            f"wind, or give environment.wind.mean_mps of at least {floor:.3g} m/s"]
+
+
+# Taylor's frozen-turbulence hypothesis needs the turbulence small against the airspeed (the
+# field is swept past faster than it changes); beyond sigma_u / V = 1 the gusts are as fast as
+# the sweep and the form means nothing. The bound is at 1, not the stricter 0.5 sometimes quoted:
+# at rest is the worst case, and a vehicle that flies a route is faster through the air
+FROZEN_TURBULENCE_SPEEDS = 1.0
+
+
 # below this thrust-to-weight ratio a multirotor hovers at more than 83% of its thrust: too
 # little left to tilt, climb and reject gusts (hobby builds aim at 2)
 MIN_THRUST_TO_WEIGHT = 1.2
@@ -445,4 +486,10 @@ WARNINGS: tuple[WarningCheck, ...] = (
     (f"`vehicle.rotors` with a thrust-to-weight ratio 4 k w_max^2 / ((m_q + m_l) g) below "
      f"{_fmt_num(MIN_THRUST_TO_WEIGHT)} (below 1: the vehicle cannot hover)",
      _warn_thrust_to_weight),
+    (f"`environment.wind.turbulence` with a mean wind (the airspeed at rest) below "
+     f"{_fmt_num(FROZEN_TURBULENCE_SPEEDS)} x sigma_u: the Dryden form, a frozen field swept "
+     f"past at V, needs sigma_u / V below {_fmt_num(1.0 / FROZEN_TURBULENCE_SPEEDS)} (the "
+     f"filters use V = the speed through the mean wind and gusts, at least 1 m/s: a mean wind "
+     f"below 1 m/s is warned too)",
+     _warn_frozen_turbulence),
 )

@@ -12,8 +12,9 @@
 
 /* sim/flight.py's slots, under names of this header's own (the kernel may define the FP_* and
  * W_* names itself): fp FP_TURB_W20, FP_TURB_SIGMA, FP_TURB_LENGTH; work W_TURB (5 filter
- * states: u, v1, v2, w1, w2) and W_TURB_OUT (3) */
-enum { WIND_FP_W20 = 28, WIND_FP_SIGMA = 29, WIND_FP_LENGTH = 30 };
+ * states: u, v1, v2, w1, w2) and W_TURB_OUT (3); FP_TURB_DIR_X, FP_TURB_DIR_Y (u's axis) */
+enum { WIND_FP_W20 = 28, WIND_FP_SIGMA = 29, WIND_FP_LENGTH = 30, WIND_FP_DIR_X = 33,
+       WIND_FP_DIR_Y = 34 };
 enum { WIND_W_TURB0 = 0, WIND_W_OUT0 = 5 };
 enum { TURB_U = 0, TURB_V1 = 1, TURB_V2 = 2, TURB_W1 = 3, TURB_W2 = 4 };
 
@@ -65,7 +66,8 @@ static inline double turbulence_second_order(double *work, int i1, int i2, doubl
 }
 
 /* Advance the filters (work[W_TURB]) by dt > 0 with unit normals n0 (u), n1 (v), n2 (w) and
- * write the turbulence velocity after the step into work[W_TURB_OUT] (along x, y, z), m/s. */
+ * write the turbulence velocity after the step into work[W_TURB_OUT] (inertial x, y, z: u along
+ * the FP_TURB_DIR direction), m/s. */
 static inline void turbulence_step(double *work, double n0, double n1, double n2, double h_m,
                                    double airspeed_mps, const double *fp, double dt) {
     double l_u, l_v, l_w, sigma_u, sigma_v, sigma_w;
@@ -76,11 +78,18 @@ static inline void turbulence_step(double *work, double n0, double n1, double n2
     double phi_u = exp(-a_u);
     double z = phi_u * work[WIND_W_TURB0 + TURB_U] + sqrt(1.0 - phi_u * phi_u) * n0;
     work[WIND_W_TURB0 + TURB_U] = z;
-    work[WIND_W_OUT0] = sigma_u * z;
+    double u = sigma_u * z;
     double a_v = vdt / l_v;
     double phi_v = l_v == l_u ? phi_u : exp(-a_v); /* L_v = L_u in MIL-F-8785C */
-    work[WIND_W_OUT0 + 1] = sigma_v * turbulence_second_order(
+    double v_lat = sigma_v * turbulence_second_order(
         work, WIND_W_TURB0 + TURB_V1, WIND_W_TURB0 + TURB_V2, a_v, phi_v, n1);
+    /* u along the mean wind (c, s), v to its left; (0, 0): along x */
+    double c = fp[WIND_FP_DIR_X], s = fp[WIND_FP_DIR_Y];
+    if (c == 0.0 && s == 0.0) {
+        work[WIND_W_OUT0] = u; work[WIND_W_OUT0 + 1] = v_lat;
+    } else {
+        work[WIND_W_OUT0] = c * u - s * v_lat; work[WIND_W_OUT0 + 1] = s * u + c * v_lat;
+    }
     double a_w = vdt / l_w;
     work[WIND_W_OUT0 + 2] = sigma_w * turbulence_second_order(
         work, WIND_W_TURB0 + TURB_W1, WIND_W_TURB0 + TURB_W2, a_w, exp(-a_w), n2);

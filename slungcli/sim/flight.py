@@ -39,7 +39,10 @@ FP_SIG_POS, FP_SIG_VEL, FP_SIG_DIR, FP_SIG_ATT, FP_SIG_RATE = range(23, 28)
 FP_TURB_W20, FP_TURB_SIGMA, FP_TURB_LENGTH = range(28, 31)
 # rotor drag (vehicle.rotors.drag_coefficient, inflow_coefficient: RotorPy's k_d, k_z, kg/rad)
 FP_ROTOR_KD, FP_ROTOR_KZ = 31, 32
-N_FP = 33
+# the turbulence's u axis (horizontal): cos and sin of the mean wind's heading from x; (0, 0)
+# (no mean wind) means x
+FP_TURB_DIR_X, FP_TURB_DIR_Y = 33, 34
+N_FP = 35
 
 # --- the extended state ----------------------------------------------------------------------
 QUAD_POSITION, QUAD_VELOCITY = slice(19, 22), slice(22, 25)

@@ -42,6 +42,8 @@ from slungcli.sim.flight import (
     FP_SIG_RATE,
     FP_SIG_VEL,
     FP_TAU_S,
+    FP_TURB_DIR_X,
+    FP_TURB_DIR_Y,
     FP_TURB_LENGTH,
     FP_TURB_SIGMA,
     FP_TURB_W20,
@@ -122,6 +124,11 @@ def flight_parameters(mission: Mission) -> np.ndarray:
             from slungcli.sim.wind import w20_mps
 
             fp[FP_TURBULENCE] = 1.0
+            # u along the mean wind's horizontal direction (sim/wind.py); none: along x
+            mx, my = float(wind.mean_mps[0]), float(wind.mean_mps[1])
+            horizontal = math.hypot(mx, my)
+            if horizontal > 0.0:
+                fp[FP_TURB_DIR_X], fp[FP_TURB_DIR_Y] = mx / horizontal, my / horizontal
             if turbulence.intensity is not None:
                 fp[FP_TURB_W20] = w20_mps(turbulence.intensity)
             else:

@@ -6,10 +6,13 @@
   (REALISM.md, Wind), advanced one step at a time inside the loop; written scalar, in the form of
   their C twin (sim/_cwind.h), which gives the same numbers bit for bit.
 
-Turbulence components: the standard's u (longitudinal), v (lateral), w (vertical) are laid along
-the inertial x, y and z (up) axes. A hovering quadrotor has no flight direction to align u with,
-and at low altitude L_u = L_v and sigma_u = sigma_v, so the two horizontal components have the
-same intensity and scale; only their correlation shape differs (u first order, v second).
+Turbulence components: the standard's u (longitudinal), v (lateral), w (vertical, along z up).
+u is laid along the mean wind's horizontal direction (FP_TURB_DIR_X, FP_TURB_DIR_Y: its cos and
+sin from x, set by flight_setup), v across it (90 deg to the left), as the frozen field is swept
+past a hovering vehicle by the mean wind; without a mean wind, u is along x. At low altitude
+L_u = L_v and sigma_u = sigma_v, so the horizontal components have the same intensity and
+scale; only their correlation shape differs (u first order, v second), and it is the along-wind
+component that has u's.
 
 Discretisation (exact in distribution). Each filter runs on a state of unit variance and the
 output is sigma times a unit-norm combination of it, so that the variance is sigma^2 whatever the
@@ -35,13 +38,18 @@ The state starts in its stationary law when work[W_TURB] holds 5 unit normals (i
 covariance is the identity for every V, h and dt); zeros start it at rest, with a transient of
 L / V (over 100 s at hover).
 
-Airspeed floor: V is floored at V_MIN_MPS = 1 m/s. The Dryden forms are a frozen field swept past
+Airspeed: V is the quadrotor's speed through the air without the turbulence, |v_q - (mean +
+gusts)|, at each controller update (at hover: the mean wind's speed). It is floored at
+V_MIN_MPS = 1 m/s. The Dryden forms are a frozen field swept past
 the vehicle at V (Taylor's hypothesis, valid for V much larger than sigma); a hovering vehicle in
 still air has V near 0, where the correlation time L / V diverges (and the filters' gains
 sqrt(L / (pi V)) with it). Below 1 m/s the hypothesis has failed anyway (moderate sigma_u is
 about 2 m/s), and at 1 m/s L / V is already 200 s at 50 m, longer than most missions: the floor
 keeps phi < 1 and the filter well defined, and changes nothing for V above it. A NaN airspeed
-takes the floor (the comparison is false), in C alike.
+takes the floor (the comparison is false), in C alike. Where sigma_u / V is not small the
+frozen-field form does not hold at all: a mission with turbulence whose mean wind is below
+2 sigma_u (sigma_u / V > 0.5 at rest, a common bound of Taylor's hypothesis) is warned about
+(mission/checks.py).
 """
 
 from __future__ import annotations
@@ -51,7 +59,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from slungcli.sim.flight import FP_TURB_LENGTH, FP_TURB_SIGMA, FP_TURB_W20, W_TURB, W_TURB_OUT
+from slungcli.sim.flight import (
+    FP_TURB_DIR_X,
+    FP_TURB_DIR_Y,
+    FP_TURB_LENGTH,
+    FP_TURB_SIGMA,
+    FP_TURB_W20,
+    W_TURB,
+    W_TURB_OUT,
+)
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -130,7 +146,8 @@ def turbulence_step(work: np.ndarray, n0: float, n1: float, n2: float, h_m: floa
                     airspeed_mps: float, fp: np.ndarray, dt: float) -> None:
     """Advance the Dryden filters (work[W_TURB]) by dt > 0 with the unit normals n0 (u), n1 (v),
     n2 (w), at height h_m and airspeed airspeed_mps (floored at V_MIN_MPS), and write the
-    turbulence velocity after the step into work[W_TURB_OUT] (u, v, w along x, y, z), m/s."""
+    turbulence velocity after the step into work[W_TURB_OUT] (inertial x, y, z: u along the
+    FP_TURB_DIR direction, v across it, w up), m/s."""
     l_u, l_v, l_w, sigma_u, sigma_v, sigma_w = dryden_scales(h_m, fp)
     v = airspeed_mps if airspeed_mps > V_MIN_MPS else V_MIN_MPS
     vdt = v * dt
@@ -139,12 +156,17 @@ def turbulence_step(work: np.ndarray, n0: float, n1: float, n2: float, h_m: floa
     phi_u = math.exp(-a_u)
     z = phi_u * work[_W_TURB0 + _U] + math.sqrt(1.0 - phi_u * phi_u) * n0
     work[_W_TURB0 + _U] = z
-    work[_W_OUT0] = sigma_u * z
+    u = sigma_u * z
     # L_v = L_u in MIL-F-8785C: one exp less per step (the C step: 70 -> 50 ns)
     a_v = vdt / l_v
     phi_v = phi_u if l_v == l_u else math.exp(-a_v)
-    work[_W_OUT0 + 1] = sigma_v * _second_order(work, _W_TURB0 + _V1, _W_TURB0 + _V2, a_v,
-                                                phi_v, n1)
+    v_lat = sigma_v * _second_order(work, _W_TURB0 + _V1, _W_TURB0 + _V2, a_v, phi_v, n1)
+    # u along the mean wind (c, s), v to its left; (0, 0): along x
+    c, s = fp[FP_TURB_DIR_X], fp[FP_TURB_DIR_Y]
+    if c == 0.0 and s == 0.0:
+        work[_W_OUT0], work[_W_OUT0 + 1] = u, v_lat
+    else:
+        work[_W_OUT0], work[_W_OUT0 + 1] = c * u - s * v_lat, s * u + c * v_lat
     a_w = vdt / l_w
     work[_W_OUT0 + 2] = sigma_w * _second_order(work, _W_TURB0 + _W1, _W_TURB0 + _W2, a_w,
                                                 math.exp(-a_w), n2)
