@@ -4,14 +4,17 @@ On the extended state of sim/flight.py (29 numbers). The rotor speeds are states
 order motor lag w' = (w_cmd - w) / tau_m (REALISM.md, RotorPy), and the plant gets the thrust and
 torque of the actual speeds (sim/rotors.py). Drag: on the load 1/2 rho C_d A |v_l - w| (v_l - w)
 against the air velocity, on the quadrotor -|v_a| diag(c) v_a per body axis (v_a = v_q - w, in body
-axes: RotorPy's parasitic drag). The air velocity is held over each step, as the control is.
+axes: RotorPy's parasitic drag), and on each rotor -w_i diag(k_d, k_d, k_z) v_i at its hub
+(RotorPy's rotor drag and induced inflow, `rotor_drag`). The air velocity is held over each step,
+as the control is.
 
 The cable (RotorTM's hybrid model, REALISM.md): taut, the load-centric model of the paper with
 the forces above (model.taut_derivative); slack, the quadrotor and the load fly freely, their
 positions and velocities the states (the cable slots r, w then hold the direction and rate of
 the line between them, for the controller and the log). It leaves taut when its tension would be
 zero or below, and snaps taut when the distance reaches l with the bodies separating: an
-inelastic impulse along the cable (`snap_taut`) that conserves linear momentum.
+inelastic impulse along the cable (`snap_taut`) that conserves linear momentum, applied at the
+contact within the step (`snap_within_step`).
 
 Scalar code component by component, as model.py: sim/_ckernel.c has the C twin.
 """
