@@ -69,6 +69,67 @@ static inline int quad_drag(const double *x, double vqx, double vqy, double vqz,
     return 1;
 }
 
+/* flight_plant._rotor_position: rotor i's hub in body x, y */
+static inline void rotor_position(int i, double d, const double *fp, double *rx, double *ry) {
+    if (fp[FP_PLUS] != 0.0) {
+        switch (i) {
+        case 0: *rx = d; *ry = 0.0; return;
+        case 1: *rx = 0.0; *ry = d; return;
+        case 2: *rx = -d; *ry = 0.0; return;
+        default: *rx = 0.0; *ry = -d; return;
+        }
+    }
+    double s = d * ROTOR_SIN_45;
+    switch (i) {
+    case 0: *rx = s; *ry = s; return;
+    case 1: *rx = -s; *ry = s; return;
+    case 2: *rx = -s; *ry = -s; return;
+    default: *rx = s; *ry = -s; return;
+    }
+}
+
+/* flight_plant.rotor_drag: 1 and out = (force inertial 3, moment body 3), else 0 */
+static inline int rotor_drag(const double *x, double vqx, double vqy, double vqz,
+                             const double *wind, const double *fp, double *out) {
+    double kd = fp[FP_ROTOR_KD], kz = fp[FP_ROTOR_KZ];
+    if (fp[FP_ROTORS] == 0.0 || (kd == 0.0 && kz == 0.0)) return 0;
+    double ax, ay, az;
+    to_body(x, vqx - wind[0], vqy - wind[1], vqz - wind[2], &ax, &ay, &az);
+    double ox = x[16], oy = x[17], oz = x[18];
+    double d = fp[FP_ARM_M];
+    double hx = 0.0, hy = 0.0, hz = 0.0, mx = 0.0, my = 0.0, mz = 0.0;
+    int i;
+    for (i = 0; i < 4; i++) {
+        double rx, ry;
+        rotor_position(i, d, fp, &rx, &ry);
+        double vx = ax - oz * ry, vy = ay + oz * rx, vz = az + (ox * ry - oy * rx);
+        double w = x[25 + i];
+        double fx = -w * kd * vx, fy = -w * kd * vy, fz = -w * kz * vz;
+        hx = hx + fx; hy = hy + fy; hz = hz + fz;
+        mx = mx + ry * fz; my = my - rx * fz; mz = mz + (rx * fy - ry * fx);
+    }
+    from_body(x, hx, hy, hz, &out[0], &out[1], &out[2]);
+    out[3] = mx; out[4] = my; out[5] = mz;
+    return 1;
+}
+
+/* flight_plant.quad_air_force: 1 and d (inertial) when the air pushes the quadrotor, else 0 */
+static inline int quad_air_force(const double *x, double vqx, double vqy, double vqz,
+                                 const double *wind, const double *fp, double *d) {
+    double dq[3], rd[6];
+    int has_dq = quad_drag(x, vqx, vqy, vqz, wind, fp, dq);
+    if (!rotor_drag(x, vqx, vqy, vqz, wind, fp, rd)) {
+        if (has_dq) { d[0] = dq[0]; d[1] = dq[1]; d[2] = dq[2]; }
+        return has_dq;
+    }
+    if (!has_dq) {
+        d[0] = rd[0]; d[1] = rd[1]; d[2] = rd[2];
+    } else {
+        d[0] = dq[0] + rd[0]; d[1] = dq[1] + rd[1]; d[2] = dq[2] + rd[2];
+    }
+    return 1;
+}
+
 /* flight_plant.load_force: 1 and fl when there is load drag, else 0 */
 static inline int load_force(const double *x, const double *wind, const double *fp,
                              double *fl) {
@@ -96,6 +157,11 @@ void slung_flight_derivative(const double *x, const double *u, const double *spe
     double dq[3], fl[3];
     if (quad_drag(x, vqx, vqy, vqz, wind, fp, dq)) {
         Fx = Fx + dq[0]; Fy = Fy + dq[1]; Fz = Fz + dq[2];
+    }
+    double rd[6];
+    if (rotor_drag(x, vqx, vqy, vqz, wind, fp, rd)) {
+        Fx = Fx + rd[0]; Fy = Fy + rd[1]; Fz = Fz + rd[2];
+        tau_x = tau_x + rd[3]; tau_y = tau_y + rd[4]; tau_z = tau_z + rd[5];
     }
     int has_fl = load_force(x, wind, fp, fl);
     int j;
@@ -184,6 +250,42 @@ static inline void snap_taut(double *x, const double *p, double *impulse, double
     cross(rx, ry, rz, x[3] - x[22], x[4] - x[23], x[5] - x[24], &wx, &wy, &wz);
     x[9] = wx / l; x[10] = wy / l; x[11] = wz / l;
     quad_slots_from_taut(x, l);
+}
+
+static void flight_rk4_step(double *x, const double *u, const double *speed_cmd,
+                            const double *wind, int slack, const double *p, const double *fp,
+                            double dt, double *k1, double *k2, double *k3, double *k4,
+                            double *xt);
+
+/* flight_plant.SNAP_BISECTIONS */
+#define SNAP_BISECTIONS 48
+
+/* flight_plant.snap_within_step (the step: flight_rk4_step with the buffers k) */
+static void snap_within_step(const double *x0, double *x, const double *u,
+                             const double *speed_cmd, const double *wind, const double *p,
+                             const double *fp, double dt, double *trial, double *k1,
+                             double *k2, double *k3, double *k4, double *xt, double *impulse,
+                             double *energy) {
+    double l = p[P_L];
+    double lo = 0.0, hi = 1.0;
+    int it, j;
+    for (it = 0; it < SNAP_BISECTIONS; it++) {
+        double mid = 0.5 * (lo + hi);
+        for (j = 0; j < N_FLIGHT_STATE; j++) trial[j] = x0[j];
+        flight_rk4_step(trial, u, speed_cmd, wind, 1, p, fp, mid * dt, k1, k2, k3, k4, xt);
+        double ex = trial[0] - trial[19], ey = trial[1] - trial[20], ez = trial[2] - trial[21];
+        if (sqrt(ex * ex + ey * ey + ez * ez) >= l)
+            hi = mid;
+        else
+            lo = mid;
+    }
+    for (j = 0; j < N_FLIGHT_STATE; j++) x[j] = x0[j];
+    flight_rk4_step(x, u, speed_cmd, wind, 1, p, fp, hi * dt, k1, k2, k3, k4, xt);
+    normalise_constraints(x);
+    line_of_slack(x);
+    snap_taut(x, p, impulse, energy);
+    double rest = dt - hi * dt;
+    if (rest > 0.0) flight_rk4_step(x, u, speed_cmd, wind, 0, p, fp, rest, k1, k2, k3, k4, xt);
 }
 
 /* flight_plant.measure */
@@ -332,7 +434,9 @@ static void add_event(double *events, int64_t max_events, int64_t *carry, int64_
 /* rk4._flight_after_step */
 static int flight_after_step(int64_t i, double *x, const double *p, const Flight *fl,
                              double *events, int64_t max_events, int64_t *carry,
-                             int stop_on_load_above) {
+                             int stop_on_load_above, const double *x0, const double *u,
+                             const double *wind, double dt, double *trial, double *k1,
+                             double *k2, double *k3, double *k4, double *xt) {
     const double *fp = fl->fp;
     double *work = fl->work;
     double l = p[P_L];
@@ -343,7 +447,10 @@ static int flight_after_step(int64_t i, double *x, const double *p, const Flight
                              + (x[2] - x[21]) * (x[5] - x[24]));
         if (d >= l && separating > 0.0) {
             double impulse, energy;
-            snap_taut(x, p, &impulse, &energy);
+            snap_within_step(x0, x, u, work + W_SPEED_CMD, wind, p, fp, dt, trial, k1, k2, k3,
+                             k4, xt, &impulse, &energy);
+            normalise_constraints(x);
+            quad_slots_from_taut(x, l);
             work[W_SLACK] = 0.0;
             add_event(events, max_events, carry, i + 1, EV_SNAP, impulse);
             add_event(events, max_events, carry, i + 1, EV_SNAP_ENERGY, energy);

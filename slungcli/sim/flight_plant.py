@@ -4,14 +4,17 @@ On the extended state of sim/flight.py (29 numbers). The rotor speeds are states
 order motor lag w' = (w_cmd - w) / tau_m (REALISM.md, RotorPy), and the plant gets the thrust and
 torque of the actual speeds (sim/rotors.py). Drag: on the load 1/2 rho C_d A |v_l - w| (v_l - w)
 against the air velocity, on the quadrotor -|v_a| diag(c) v_a per body axis (v_a = v_q - w, in body
-axes: RotorPy's parasitic drag). The air velocity is held over each step, as the control is.
+axes: RotorPy's parasitic drag), and on each rotor -w_i diag(k_d, k_d, k_z) v_i at its hub
+(RotorPy's rotor drag and induced inflow, `rotor_drag`). The air velocity is held over each step,
+as the control is.
 
 The cable (RotorTM's hybrid model, REALISM.md): taut, the load-centric model of the paper with
 the forces above (model.taut_derivative); slack, the quadrotor and the load fly freely, their
 positions and velocities the states (the cable slots r, w then hold the direction and rate of
 the line between them, for the controller and the log). It leaves taut when its tension would be
 zero or below, and snaps taut when the distance reaches l with the bodies separating: an
-inelastic impulse along the cable (`snap_taut`) that conserves linear momentum.
+inelastic impulse along the cable (`snap_taut`) that conserves linear momentum, applied at the
+contact within the step (`snap_within_step`).
 
 Scalar code component by component, as model.py: sim/_ckernel.c has the C twin.
 """
@@ -19,15 +22,20 @@ Scalar code component by component, as model.py: sim/_ckernel.c has the C twin.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 from slungcli.sim.flight import (
+    FP_ARM_M,
     FP_CQX,
     FP_CQY,
     FP_CQZ,
     FP_DRAG,
     FP_LOAD_DRAG,
+    FP_PLUS,
+    FP_ROTOR_KD,
+    FP_ROTOR_KZ,
     FP_ROTORS,
     FP_SIG_ATT,
     FP_SIG_DIR,
@@ -44,9 +52,11 @@ from slungcli.sim.model import (
     attitude_derivative,
     body_z_axis,
     cross,
+    normalise_constraints,
     taut_derivative,
     to_body,
 )
+from slungcli.sim.rotors import SIN_45
 
 
 def from_body(x: np.ndarray, bx: float, by: float, bz: float) -> tuple[float, float, float]:
@@ -94,6 +104,55 @@ def quad_drag(x: np.ndarray, vqx: float, vqy: float, vqz: float, wind: np.ndarra
                      -speed * fp[FP_CQZ] * abz)
 
 
+def rotor_drag(x: np.ndarray, vqx: float, vqy: float, vqz: float, wind: np.ndarray,
+               fp: np.ndarray) -> tuple[float, float, float, float, float, float] | None:
+    """The rotors' drag (RotorPy's H-force and induced inflow, REALISM.md "Rotors and motors"):
+    rotor i at r_i (body, in the rotor plane) with the local air velocity v_i = v_a + Omega x r_i
+    (body axes, v_a = V_q - w) feels H_i = -w_i diag(k_d, k_d, k_z) v_i at its hub. Returns the
+    sum of the H_i in the inertial frame and their moment sum r_i x H_i in body axes; None
+    without rotors or with both coefficients zero."""
+    kd, kz = fp[FP_ROTOR_KD], fp[FP_ROTOR_KZ]
+    if fp[FP_ROTORS] == 0.0 or (kd == 0.0 and kz == 0.0):
+        return None
+    ax, ay, az = to_body(x, vqx - wind[0], vqy - wind[1], vqz - wind[2])
+    ox, oy, oz = x[16], x[17], x[18]
+    d = fp[FP_ARM_M]
+    hx, hy, hz, mx, my, mz = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for i in range(4):
+        rx, ry = _rotor_position(i, d, fp)
+        # v_i = v_a + Omega x r_i, r_i = (rx, ry, 0)
+        vx, vy, vz = ax - oz * ry, ay + oz * rx, az + (ox * ry - oy * rx)
+        w = x[25 + i]
+        fx, fy, fz = -w * kd * vx, -w * kd * vy, -w * kz * vz
+        hx, hy, hz = hx + fx, hy + fy, hz + fz
+        # r_i x H_i
+        mx, my, mz = mx + ry * fz, my - rx * fz, mz + (rx * fy - ry * fx)
+    fx, fy, fz = from_body(x, hx, hy, hz)
+    return fx, fy, fz, mx, my, mz
+
+
+def _rotor_position(i: int, d: float, fp: np.ndarray) -> tuple[float, float]:
+    """Rotor i's hub in body x, y (sim/rotors.py's geometry: x layout at 45, 135, 225, 315 deg,
+    plus at 0, 90, 180, 270 deg)."""
+    if fp[FP_PLUS] != 0.0:
+        return ((d, 0.0), (0.0, d), (-d, 0.0), (0.0, -d))[i]
+    s = d * SIN_45
+    return ((s, s), (-s, s), (-s, -s), (s, -s))[i]
+
+
+def quad_air_force(x: np.ndarray, vqx: float, vqy: float, vqz: float, wind: np.ndarray,
+                   fp: np.ndarray) -> tuple[float, float, float] | None:
+    """The air's force on the quadrotor (its drag and its rotors' drag, inertial), or None
+    when there is none: what the taut cable's tension sees besides the thrust."""
+    dq = quad_drag(x, vqx, vqy, vqz, wind, fp)
+    rd = rotor_drag(x, vqx, vqy, vqz, wind, fp)
+    if rd is None:
+        return dq
+    if dq is None:
+        return rd[0], rd[1], rd[2]
+    return dq[0] + rd[0], dq[1] + rd[1], dq[2] + rd[2]
+
+
 def load_force(x: np.ndarray, wind: np.ndarray, fp: np.ndarray
                ) -> tuple[float, float, float] | None:
     """The load's drag -1/2 rho C_d A |v_l - w| (v_l - w), or None without load drag."""
@@ -117,6 +176,10 @@ def flight_derivative(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray, wind:
     dq = quad_drag(x, vqx, vqy, vqz, wind, fp)
     if dq is not None:
         Fx, Fy, Fz = Fx + dq[0], Fy + dq[1], Fz + dq[2]
+    rd = rotor_drag(x, vqx, vqy, vqz, wind, fp)
+    if rd is not None:
+        Fx, Fy, Fz = Fx + rd[0], Fy + rd[1], Fz + rd[2]
+        tau_x, tau_y, tau_z = tau_x + rd[3], tau_y + rd[4], tau_z + rd[5]
     fl = load_force(x, wind, fp)
     if slack:
         m_q, m_l, g = p[P_MQ], p[P_ML], p[P_G]
@@ -211,6 +274,47 @@ def snap_taut(x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
     wx, wy, wz = cross(rx, ry, rz, x[3] - x[22], x[4] - x[23], x[5] - x[24])
     x[9], x[10], x[11] = wx / l, wy / l, wz / l
     quad_slots_from_taut(x, l)
+    return impulse, energy
+
+
+# bisections of the step's fraction at which a slack cable reaches its length: 2^-48 of a step
+# (2e-18 s at 1 ms), far below anything the contact's place or time could show
+SNAP_BISECTIONS = 48
+
+
+def snap_within_step(x0: np.ndarray, x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray,
+                     wind: np.ndarray, p: np.ndarray, fp: np.ndarray, dt: float,
+                     step: Callable[..., None], trial: np.ndarray) -> tuple[float, float]:
+    """A slack step from x0 that ended with the distance past l (x, the bodies separating):
+    the snap where it happened. The distance |p_l - p_q| is smooth along the free flight, so
+    the step's fraction s at which it reaches l is found by bisection on the step itself
+    (`step` over s dt from x0, the inputs held); there the jump map is applied (`snap_taut`,
+    the quadrotor's correction to exactly l is of the bisection's size) and the rest of the
+    step, (1 - s) dt, is flown taut. x gets the end of the step (the loop then restores the
+    constraints); returns the impulse and the energy lost at the contact. Without this, the
+    snap came at the step's end with the quadrotor pulled back by the overshoot (|n . dv| dt,
+    millimetres): the energy lost depended on dt and the centre of mass jumped."""
+    l = p[P_L]
+    lo, hi = 0.0, 1.0
+    for _ in range(SNAP_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        for j in range(x0.shape[0]):
+            trial[j] = x0[j]
+        step(trial, u, speed_cmd, wind, 1, p, fp, mid * dt)
+        ex, ey, ez = trial[0] - trial[19], trial[1] - trial[20], trial[2] - trial[21]
+        if math.sqrt(ex * ex + ey * ey + ez * ez) >= l:
+            hi = mid
+        else:
+            lo = mid
+    for j in range(x0.shape[0]):
+        x[j] = x0[j]
+    step(x, u, speed_cmd, wind, 1, p, fp, hi * dt)
+    normalise_constraints(x)
+    line_of_slack(x)
+    impulse, energy = snap_taut(x, p)
+    rest = dt - hi * dt
+    if rest > 0.0:
+        step(x, u, speed_cmd, wind, 0, p, fp, rest)
     return impulse, energy
 
 

@@ -32,6 +32,8 @@ from slungcli.sim.flight import (
     FP_ON,
     FP_PLUS,
     FP_RHO,
+    FP_ROTOR_KD,
+    FP_ROTOR_KZ,
     FP_ROTORS,
     FP_SENSORS,
     FP_SIG_ATT,
@@ -40,6 +42,8 @@ from slungcli.sim.flight import (
     FP_SIG_RATE,
     FP_SIG_VEL,
     FP_TAU_S,
+    FP_TURB_DIR_X,
+    FP_TURB_DIR_Y,
     FP_TURB_LENGTH,
     FP_TURB_SIGMA,
     FP_TURB_W20,
@@ -93,6 +97,8 @@ def flight_parameters(mission: Mission) -> np.ndarray:
                                               rotors.torque_coefficient)
         fp[FP_WMIN], fp[FP_WMAX], fp[FP_TAU_S] = (rotors.min_speed_radps,
                                                   rotors.max_speed_radps, rotors.time_constant_s)
+        fp[FP_ROTOR_KD] = _get(rotors, "drag_coefficient", 0.0)
+        fp[FP_ROTOR_KZ] = _get(rotors, "inflow_coefficient", 0.0)
     rho = _get(env, "air_density_kgpm3", 1.225)
     fp[FP_RHO] = rho
     if drag is not None:
@@ -118,6 +124,11 @@ def flight_parameters(mission: Mission) -> np.ndarray:
             from slungcli.sim.wind import w20_mps
 
             fp[FP_TURBULENCE] = 1.0
+            # u along the mean wind's horizontal direction (sim/wind.py); none: along x
+            mx, my = float(wind.mean_mps[0]), float(wind.mean_mps[1])
+            horizontal = math.hypot(mx, my)
+            if horizontal > 0.0:
+                fp[FP_TURB_DIR_X], fp[FP_TURB_DIR_Y] = mx / horizontal, my / horizontal
             if turbulence.intensity is not None:
                 fp[FP_TURB_W20] = w20_mps(turbulence.intensity)
             else:
