@@ -158,6 +158,18 @@ FIELDS: tuple[Field, ...] = (
        "measured attitude, scalar first", "measured"),
     _f("measured.body_rate", "measured_body_rate_radps", "vector", "rad/s",
        "measured body rates", "measured"),
+    _f("winch.length_m", "winch_length_m", "scalar", "m",
+       "cable length l(t) the winch has paid out (its encoder: what the controller uses)",
+       "winch"),
+    _f("winch.rate_mps", "winch_rate_mps", "scalar", "m/s", "l'(t), positive paying out",
+       "winch"),
+    _f("winch.command_mps", "winch_command_mps", "scalar", "m/s",
+       "the winch's speed command after its rate and acceleration limits", "winch"),
+    _f("winch.saturated", "winch_saturated", "bool", "",
+       "the command was cut by the winch's limits", "winch"),
+    _f("load.contact", "load_contact", "scalar", "",
+       "the load's ground contact: 0 off the ground, 1 resting (or sliding) on it, 2 released "
+       "there", "winch"),
 )
 
 # `reference.phase` is not a number: the record holds `phase_index` into `phase_names`; the log
@@ -167,10 +179,10 @@ PHASE_DESCRIPTION = ("the reference's phase: tracking, hover, waypoint k, or a d
                      "settling, lowering, resting, released, climbing")
 
 # the real-flight features, in the order of their parts in the log
-FEATURES: tuple[str, ...] = ("hybrid_cable", "motors", "wind", "measured")
+FEATURES: tuple[str, ...] = ("hybrid_cable", "motors", "wind", "measured", "winch")
 # the nested parts of /sample, in field-number order
 PARTS: tuple[str, ...] = ("load", "cable", "quad", "control", "reference", "motors", "wind",
-                          "measured")
+                          "measured", "winch")
 
 BY_ATTR: dict[str, Field] = {f.attr: f for f in FIELDS}
 BY_NAME: dict[str, Field] = {f.name: f for f in FIELDS}

@@ -380,7 +380,9 @@ def _decode_block(layout: Any, buffer: np.ndarray, at: np.ndarray, lengths: np.n
         pick = pick[fits]
         if not pick.size:
             continue
-        rows = buffer[at[pick, None] + np.arange(len(t.data))]
+        # a view of every len(t.data)-byte window of the buffer, the messages' picked out: a
+        # copy of their bytes only (an index array of them all was half of read_run)
+        rows = np.lib.stride_tricks.sliding_window_view(buffer, len(t.data))[at[pick]]
         const = t.constant_columns()
         same = np.all(rows[:, const] == np.frombuffer(t.data, np.uint8)[const], axis=1)
         sec, nanos = wire.split_ns(log_ns[pick])

@@ -109,9 +109,11 @@ def read_json_run(stream: BinaryIO, summary: _Summary, metadata: dict, wanted: l
                            f"{log_ns.shape[0]} (one message per sample on every sample topic)")
     cable = messages.get("/cable", [])
     hybrid = bool(cable) and isinstance(cable[0][1], dict) and "taut" in cable[0][1]
+    if hybrid:
+        features.append("hybrid_cable")
     for f in FIELDS:
         topic = f"/{f.part}"
-        if topic not in topics or (f.feature == "hybrid_cable" and not hybrid):
+        if topic not in topics or (f.feature and f.feature not in features):
             continue
         first = messages[topic][0][1] if messages[topic] else {}
         if f.extreme and not f.feature and isinstance(first, dict) and f.leaf not in first:

@@ -108,7 +108,9 @@ def scene_numbers(record: Any, rows: Any, hybrid: bool, wind: bool) -> np.ndarra
     parts = []
     if hybrid:
         taut = record.cable_taut[rows]
-        points = scene.cable_polyline(quad_p, load_p, taut, record.cable_length_m)
+        winch = np.asarray(getattr(record, "winch_length_m", np.zeros(0)))
+        length = winch[rows] if winch.shape[0] else record.cable_length_m  # paid out, or fixed
+        points = scene.cable_polyline(quad_p, load_p, taut, length)
         parts.append(points.reshape(points.shape[0], -1))
         parts.append(np.where((taut != 0.0)[:, None], np.array(scene.TAUT_COLOR),
                               np.array(scene.SLACK_COLOR)))

@@ -42,7 +42,7 @@ def default_duration_s(reference: Reference, vehicle: Vehicle) -> float:
     # imports nothing of mission validation, so this import makes no cycle
     from slungcli.planning.path import plan_path
 
-    return plan_path(reference, vehicle).duration_s + 60.0
+    return float(plan_path(reference, vehicle).duration_s) + 60.0
 
 
 @dataclass

@@ -203,11 +203,12 @@ class _Setup:
             "mission_name": mission.name,
             "mission_sha256": mission.digest(),
             "integrator": sim.integrator,
-            "dt_s": repr(self.dt),
-            "log_rate_hz": repr(sim.log_rate_hz),
-            "visual_rate_hz": repr(sim.log_rate_hz / self.visual_stride),
-            "duration_s": repr(sim.duration_s),
-            "simulated_s": repr(simulated_s),
+            # float(): a derived duration may be a numpy float, whose repr is not a number
+            "dt_s": repr(float(self.dt)),
+            "log_rate_hz": repr(float(sim.log_rate_hz)),
+            "visual_rate_hz": repr(float(sim.log_rate_hz) / self.visual_stride),
+            "duration_s": repr(float(sim.duration_s)),
+            "simulated_s": repr(float(simulated_s)),
             "seed": str(sim.seed),
             "status": status,
             "reference_kind": mission.reference.kind,
@@ -262,7 +263,7 @@ class _Setup:
         fp = self.flight.fp
         on = {"hybrid_cable": fp[FP_HYBRID], "motors": fp[FP_ROTORS], "wind": fp[FP_WIND],
               "measured": fp[FP_SENSORS]}
-        return tuple(name for name in FEATURES if on[name])
+        return tuple(name for name in FEATURES if on.get(name))
 
     def _flight_fields(self, f: np.ndarray) -> dict[str, np.ndarray]:
         """The RunRecord fields of the features the mission has (the others stay empty)."""
