@@ -1,6 +1,7 @@
 """Speed and memory of `slung analyze` (issue 4, "Speed"; issue 8, B.3 and C.3).
 
-Targets: the whole command on the scenario-3 log without plots at most 0.25 s (issue 8, C.3);
+Targets: the whole command on the scenario-3 log without plots at most 0.2 s (issue 15; issue 8
+C.3 asked 0.25 s);
 with all plots (`--plots DIR`) at most 5 s. Each time is the median of N runs of the command as
 a subprocess after one warm-up (the machine is shared: a median, not the best). Memory: the peak
 resident set (max RSS) of `slung analyze` on a 3600 s scenario-3 log, which the reader must
@@ -30,9 +31,9 @@ BUILD = BENCH / "build"
 sys.path.insert(0, str(BENCH))
 sys.path.insert(0, str(BENCH.parent))
 
-from bench_sim import Figure, best_of, slung_bin  # noqa: E402  (bench/ is not a package)
+from bench_sim import Figure, best_of, load_text, slung_bin  # noqa: E402  (bench/: no package)
 
-TARGET_TABLE_S = 0.25
+TARGET_TABLE_S = 0.2  # issue 15 (issue 8 C.3 asked 0.25 s)
 TARGET_PLOTS_S = 5.0
 LONG_DURATION_S = 3600.0  # the flight time of the log whose analysis memory is measured
 
@@ -104,10 +105,13 @@ def memory_figure() -> Figure:
 def command_figures(log: Path, repeats: int, plot_repeats: int) -> list[Figure]:
     argv = [slung_bin(), "analyze", str(log)]
     time_command(argv)  # warm-up
-    table_s = median([time_command(argv) for _ in range(repeats)])
-    print(f"  slung analyze LOG: {table_s:.3f} s (median of {repeats} after 1 warm-up)")
+    load = load_text()
+    times = [time_command(argv) for _ in range(repeats)]
+    table_s = median(times)
+    print(f"  slung analyze LOG: {table_s:.3f} s (median of {repeats} after 1 warm-up; best "
+          f"{min(times):.3f} s; {load})")
     figures = [Figure(f"analyze, whole command, no plots (median of {repeats})", table_s,
-                      TARGET_TABLE_S)]
+                      TARGET_TABLE_S, note=f"best {min(times):.3f} s; {load.split(' (')[0]}")]
     # A user's machine keeps the bytecode of slung's own modules; this environment may not
     # (PYTHONDONTWRITEBYTECODE), so show that case too: bytecode kept under bench/build.
     if os.environ.get("PYTHONDONTWRITEBYTECODE"):
@@ -138,8 +142,7 @@ def library_breakdown(log: Path) -> None:
     try:
         from slungcli.analysis.params import params_from_mission
         from slungcli.analysis.run_metrics import compute_metrics
-        from slungcli.log.reader import read_run
-        from slungcli.log.schemas import READ_TOPICS
+        from slungcli.log.reader import READ_TOPICS, read_run
 
         data = log.read_bytes()
         topics = list(READ_TOPICS)

@@ -20,7 +20,7 @@ BENCH = Path(__file__).resolve().parent
 sys.path.insert(0, str(BENCH))
 sys.path.insert(0, str(BENCH.parent))
 
-from bench_sim import BUILD, Figure, best_of, slung_bin  # noqa: E402
+from bench_sim import BUILD, Figure, best_of, load_text, slung_bin  # noqa: E402
 
 FLIGHT = BENCH / "scenario3-flight.yaml"
 TARGET_RATIO = 1.3
@@ -51,9 +51,12 @@ def run(quick: bool = False) -> list[Figure]:
         flight.append(_sim([str(FLIGHT)], flight_out))
     p, f = min(plain), min(flight)
     ratio = f / p
+    pairs = sorted(b / a for a, b in zip(plain, flight, strict=True))
+    pair_median = pairs[len(pairs) // 2]
     print(f"  plain  {p:.3f} s (best of {repeats}), log {plain_out.stat().st_size / 1e6:.2f} MB")
     print(f"  flight {f:.3f} s (best of {repeats}), log {flight_out.stat().st_size / 1e6:.2f} MB")
-    print(f"  ratio  {ratio:.2f} (target <= {TARGET_RATIO})")
+    print(f"  ratio  {ratio:.2f} of the bests (target <= {TARGET_RATIO}); median of the pairs' "
+          f"ratios {pair_median:.2f}; {load_text()}")
 
     import slungcli as slung
     from slungcli.sim.closed_loop import simulate
@@ -64,7 +67,8 @@ def run(quick: bool = False) -> list[Figure]:
     print(f"  in-process, no log: plain {sp:.3f} s, flight {sf:.3f} s ({sf / sp:.2f}x)")
     return [Figure(f"sim: every real-flight feature / plain scenario 3 (best of {repeats})",
                    ratio, TARGET_RATIO, unit="x",
-                   note=f"{f:.3f} s / {p:.3f} s; no log: {sf / sp:.2f}x")]
+                   note=f"{f:.3f} s / {p:.3f} s; pairs' median {pair_median:.2f}x; no log: "
+                   f"{sf / sp:.2f}x")]
 
 
 if __name__ == "__main__":

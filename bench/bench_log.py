@@ -1,267 +1,193 @@
-"""Benchmark of the run log: encode_run / read_run on a 240.28 s run at 100 Hz (24,029 samples).
+"""The run log of scenario 3 (log format 3, issue 15 "Targets"): its size against the float64
+floor, messages per sample, the writer and the reader against the mcap library on the same
+messages, and the peak memory of long flights.
 
-Prints the encode time (best of 3 after a warm-up), the file size, the time of the obvious
-implementation (the same messages through `mcap.writer.Writer` and `json.dumps`) measured in
-the same run and the ratio, then the read_run time; with --compile also the time of a first
-encode_run in a fresh process (nothing is compiled at run time: the renderer is C, built by pip).
-Run from the repository root:
+Figures, all on the real scenario-3 run (simulated once in this process):
+- the log's size (target <= 8.5 MB) and what it is made of (chunks, message indexes, the rest);
+- the float64 floor: the run's /sample numbers alone (the layout's values matrix,
+  `sample.numbers_of`: n samples x every double of the message) as float64 bytes, zstd at the
+  writer's level and at level 19, sample-major (as in the messages) and field-major (each
+  signal's samples together, the best a columnar layout could do); the log's size over it;
+- messages per sample (target <= 1.6): every message of the log over the /sample messages;
+- `encode_run` (best of N) against the same messages (read back from the log) written through
+  `mcap.writer.Writer` with zstd chunks of the same size, the loop alone;
+- `read_run` of the log (best of N) against `mcap.reader` with mcap-protobuf-support decoding
+  the same /sample and /events messages to protobuf objects (no numbers gathered: a floor for
+  any reader built on the library);
+- peak memory of `slung sim --scenario 3` for 900 s and 7200 s (the log is streamed).
 
-    python bench/bench_log.py [--samples N] [--no-baseline] [--no-memory] [--compile]
-
-It also prints the peak memory of `slung sim --scenario 3` for 900 s and 7200 s of flight.
-
-Exit status 1 if encode_run is slower than the 0.3 s target.
+    python bench/bench_log.py [--quick] [--no-memory]
 """
 
 from __future__ import annotations
 
 import argparse
 import io
-import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+BENCH = Path(__file__).resolve().parent
+sys.path.insert(0, str(BENCH))
+sys.path.insert(0, str(BENCH.parent))
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from bench_sim import Figure, best_of  # noqa: E402  (bench/ is not a package)
 
-from slungcli.log.reader import read_run
-from slungcli.log.record import Event, RunRecord
-from slungcli.log.scene import _PHASE, _TS, _Slot
-from slungcli.log.schemas import (
-    EPOCH_NS,
-    LOG_LEVELS,
-    SAMPLE_TOPICS,
-    SCHEMA_NAMES,
-    TOPICS,
-    schema_bytes,
-)
-from slungcli.log.templates import _skeletons
-from slungcli.log.writer import encode_run
-
-TARGET_S = 0.3
+SIZE_TARGET_MB = 8.5
+MESSAGES_PER_SAMPLE_TARGET = 1.6
+ENCODE_TARGET_S = 0.3  # issue 8: encoding the scenario-3 log
+MEMORY_TARGET_MB = 200  # issue 8 B.3, for 7200 s of scenario 3
 
 
-def synthetic_record(n: int = 24_029, dt: float = 0.01, path_points: int = 181) -> RunRecord:
-    """A scenario-3-like run: the load follows a 15 x -10 x 3 m path, swinging and settling."""
-    t = np.arange(n) * dt
-    u = np.clip(t / 180.28, 0.0, 1.0)
-    goal = np.array([15.0, -10.0, 3.0])
-    ref = u[:, None] * goal
-    ref[:, 2] += 12.2 * np.sin(np.pi * u) * 0.7
-    ref_v = np.gradient(ref, dt, axis=0)
-    ref_a = np.gradient(ref_v, dt, axis=0)
-    swing = 0.2 * np.exp(-t / 30.0) * np.sin(5.4 * t)
-    err = np.column_stack([0.3 * swing, -0.2 * swing, 0.05 * np.exp(-t / 10) * np.cos(3 * t)])
-    load = ref + err
-    r = np.column_stack([np.sin(swing), 0.5 * np.sin(swing), -np.cos(swing)])
-    r /= np.linalg.norm(r, axis=1, keepdims=True)
-    w = np.cross(r, np.gradient(r, dt, axis=0))
-    quad = load - 0.65 * r
-    half = 0.5 * 0.3 * swing
-    q = np.column_stack([np.cos(half), np.sin(half), 0.3 * np.sin(half), 0.01 * np.sin(t)])
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    rate = np.gradient(q[:, 1:], dt, axis=0) * 2.0
-    force = np.column_stack([3 * swing, -2 * swing, 11.2 + 0.5 * np.cos(5.4 * t)])
-    sat = force * (1 - 1e-3 * np.abs(swing))[:, None]
-    phase_index = (t > 180.28).astype(np.int64)
-    s = np.linspace(0, 1, path_points)[:, None]
-    path = s * goal
-    path[:, 2] += 12.2 * np.sin(np.pi * s[:, 0]) * 0.7
-    events = (
-        Event(0.0, "info", "tracking the path", "phase"),
-        Event(12.345, "warning", "cable slack for 0.02 s", "slack"),
-        Event(180.28, "info", "path finished, hovering", "phase"),
-    )
-    return RunRecord(
-        time_s=t,
-        load_position_m=load,
-        load_velocity_mps=np.gradient(load, dt, axis=0),
-        load_position_error_m=err,
-        cable_direction=r,
-        cable_angular_velocity_radps=w,
-        swing_angle_deg=np.degrees(np.arccos(-r[:, 2])),
-        tension_n=1.43 + 0.2 * np.cos(5.4 * t),
-        quad_position_m=quad,
-        quad_velocity_mps=np.gradient(quad, dt, axis=0),
-        quad_orientation=q,
-        body_rate_radps=rate,
-        tilt_deg=np.degrees(2 * np.arcsin(np.linalg.norm(q[:, 1:3], axis=1))),
-        force_n=force,
-        saturated_force_n=sat,
-        thrust_n=np.linalg.norm(sat, axis=1),
-        torque_nm=0.01 * np.column_stack([np.sin(7 * t), np.cos(7 * t), 0.1 * np.sin(t)]),
-        reference_position_m=ref,
-        reference_velocity_mps=ref_v,
-        reference_acceleration_mps2=ref_a,
-        phase_index=phase_index,
-        phase_names=("tracking", "hover"),
-        events=events,
-        metadata={"slung_version": "0.1.0", "mission": "scenario-3", "integrator": "rk4",
-                  "dt_s": "0.001", "log_rate_hz": "100", "status": "ok",
-                  "mission_sha256": "0" * 64},
-        mission_yaml="name: scenario-3\n",
-        mission_json='{"name": "scenario-3"}',
-        cable_length_m=0.65,
-        reference_path_m=path,
-        waypoints_m=np.array([[7.0, -14.0 / 3.0, 12.0]]),
-    )
+def scenario3_record():
+    from slungcli.mission import load_mission_file, scenario_path
+    from slungcli.sim.closed_loop import simulate
+
+    mission = load_mission_file(scenario_path(3))
+    text = Path(mission.source).read_text(encoding="utf-8")
+    return simulate(mission, mission_yaml=text).record
 
 
-def _builder(obj):
-    """A function (row, stamp, phase) -> the message dict, with slot-free subtrees prebuilt once
-    (what a careful straightforward writer does: the scene's constant entities are not rebuilt)."""
-    if isinstance(obj, _Slot):
-        if obj is _TS:
-            return lambda row, stamp, phase: stamp
-        if obj is _PHASE:
-            return lambda row, stamp, phase: phase
-        j = obj.index
-        return lambda row, stamp, phase: row[j]
-    if isinstance(obj, dict):
-        items = [(k, _builder(v)) for k, v in obj.items()]
-        if all(getattr(f, "constant", False) for _, f in items):
-            return _constant(obj)
-        return lambda row, stamp, phase: {k: f(row, stamp, phase) for k, f in items}
-    if isinstance(obj, list):
-        parts = [_builder(v) for v in obj]
-        if all(getattr(f, "constant", False) for f in parts):
-            return _constant(obj)
-        return lambda row, stamp, phase: [f(row, stamp, phase) for f in parts]
-    return _constant(obj)
+def floor_figures(record, size: int, quick: bool) -> list[Figure]:
+    """The float64 floor of /sample under zstd, and the log's size over it (quick: the slow
+    field-major level 19 is left out)."""
+    import numpy as np
+    import zstandard
+
+    from slungcli.log.record import features_of
+    from slungcli.log.sample import layout_of, numbers_of
+    from slungcli.log.writer import ZSTD_LEVEL
+
+    values = np.ascontiguousarray(numbers_of(layout_of(features_of(record)), record),
+                                  dtype=np.float64)
+    rows = values.tobytes()
+    columns = np.asfortranarray(values).tobytes(order="F")
+    sizes: dict[tuple[str, int], int] = {}
+    for level in (ZSTD_LEVEL, 19):
+        packer = zstandard.ZstdCompressor(level=level)
+        for name, raw in (("sample-major", rows), ("field-major", columns)):
+            if not (quick and level == 19 and name == "field-major"):
+                sizes[name, level] = len(packer.compress(raw))
+    print(f"  float64 floor: /sample's numbers alone, {values.shape[0]} samples x "
+          f"{values.shape[1]} doubles = {len(rows) / 1e6:.2f} MB raw; zstd:")
+    for (name, level), n in sizes.items():
+        print(f"    level {level:>2}, {name:<12}: {n / 1e6:.2f} MB (the log is "
+              f"{size / n:.2f}x it)")
+    field_19 = sizes.get(("field-major", 19))
+    floor = sizes["sample-major", 19]  # the issue's floor: the messages' order, best zstd
+    return [Figure(f"log: float64 floor of /sample, zstd {ZSTD_LEVEL} (the writer's level)",
+                   sizes["sample-major", ZSTD_LEVEL] / 1e6, unit="MB",
+                   note=f"sample-major; field-major {sizes['field-major', ZSTD_LEVEL] / 1e6:.2f} "
+                   "MB"),
+            Figure("log: float64 floor of /sample, zstd 19", floor / 1e6, unit="MB",
+                   note="sample-major" + (f"; field-major {field_19 / 1e6:.2f} MB"
+                                          if field_19 else "")),
+            Figure("log: scenario-3 size / float64 floor (zstd 19)", size / floor, unit="x",
+                   note="the issue expects about 1.3x")]
 
 
-def _constant(value):
-    def f(row, stamp, phase):
-        return value
+def size_figures(data: bytes) -> tuple[list[Figure], dict[str, int]]:
+    """Size of the log, what it is made of, and messages per sample."""
+    from mcap.reader import make_reader
 
-    f.constant = True
-    return f
-
-
-def baseline_encode(record: RunRecord) -> bytes:
-    """The obvious writer: a dict per message, json.dumps, mcap.writer.Writer."""
-    from mcap.writer import Writer
-
-    values, skeletons = _skeletons(record)
-    builders = [_builder(s) for s in skeletons]
-    rows = values.tolist()  # plain floats, as json.dumps needs
-    out = io.BytesIO()
-    writer = Writer(out)
-    writer.start("", "baseline")
-    channels = []
-    for topic, schema in zip(TOPICS, SCHEMA_NAMES, strict=True):
-        sid = writer.register_schema(schema, "jsonschema", schema_bytes(schema))
-        channels.append(writer.register_channel(topic, "json", sid))
-    for i in range(record.n_samples):
-        ns = EPOCH_NS + round(float(record.time_s[i]) * 1e9)
-        stamp = {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-        phase = record.phase(i)
-        for channel, build in zip(channels, builders, strict=False):
-            message = build(rows[i], stamp, phase)
-            data = json.dumps(message, allow_nan=False, separators=(",", ":")).encode()
-            writer.add_message(channel, ns, data, ns, i)
-    for k, event in enumerate(record.events):
-        ns = EPOCH_NS + round(event.time_s * 1e9)
-        message = {
-            "timestamp": {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000},
-            "level": LOG_LEVELS[event.level], "message": event.message,
-            "name": event.name, "file": "", "line": 0,
-        }
-        writer.add_message(channels[-1], ns, json.dumps(message).encode(), ns, k)
-    writer.add_metadata("slung.run", record.metadata)
-    writer.finish()
-    return out.getvalue()
+    summary = make_reader(io.BytesIO(data)).get_summary()
+    chunks = sum(c.compressed_size for c in summary.chunk_indexes)
+    raw = sum(c.uncompressed_size for c in summary.chunk_indexes)
+    index = sum(c.message_index_length for c in summary.chunk_indexes)
+    stats = summary.statistics
+    counts = {summary.channels[k].topic: v for k, v in stats.channel_message_counts.items()}
+    per_sample = stats.message_count / counts["/sample"]
+    size = len(data)
+    print(f"  scenario-3 log: {size / 1e6:.2f} MB: {len(summary.chunk_indexes)} chunks "
+          f"{chunks / 1e6:.2f} MB ({raw / 1e6:.1f} MB of protobuf messages, zstd), message "
+          f"indexes {index / 1e6:.2f} MB ({stats.message_count} messages x 16 bytes), the rest "
+          f"{(size - chunks - index) / 1e6:.2f} MB")
+    print(f"  messages: {', '.join(f'{t} {n}' for t, n in counts.items())}: "
+          f"{per_sample:.3f} per sample")
+    return [Figure("log: size, scenario 3", size / 1e6, SIZE_TARGET_MB, unit="MB",
+                   note=f"chunks {chunks / 1e6:.2f} MB, message indexes {index / 1e6:.2f} MB"),
+            Figure("log: messages per sample, scenario 3", per_sample,
+                   MESSAGES_PER_SAMPLE_TARGET, unit="",
+                   note=f"{stats.message_count} messages, {counts['/sample']} samples")], counts
 
 
-def best_of(fn, repeats: int = 3) -> tuple[float, object]:
-    fn()  # warm-up (page faults, allocations)
-    best, result = float("inf"), None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, result
+def mcap_writer_s(data: bytes, repeats: int) -> float:
+    """The log's messages (read back first) written again through mcap.writer.Writer, zstd
+    (its fixed level 3, against the writer's 1), chunks of the writer's size: the best time of
+    the add_message loop and finish."""
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    from slungcli.log.writer import CHUNK_BYTES
+
+    reader = make_reader(io.BytesIO(data))
+    summary = reader.get_summary()
+    messages = [(m.channel_id, m.log_time, m.data, m.publish_time, m.sequence)
+                for _, _, m in reader.iter_messages(log_time_order=False)]
+
+    def write() -> int:
+        out = io.BytesIO()
+        writer = Writer(out, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
+        writer.start("", "bench")
+        for schema in summary.schemas.values():
+            writer.register_schema(schema.name, schema.encoding, schema.data)
+        for channel in summary.channels.values():
+            writer.register_channel(channel.topic, channel.message_encoding, channel.schema_id)
+        for channel, log_time, body, publish_time, sequence in messages:
+            writer.add_message(channel, log_time, body, publish_time, sequence)
+        writer.finish()
+        return out.tell()
+
+    seconds, _ = best_of(write, repeats, warmup=0)
+    return seconds
 
 
-COMPILE_PROBE = """
-import sys, time
-sys.path[:0] = [{root!r}, {bench!r}]
-from bench_log import synthetic_record
-from slungcli.log.writer import encode_run
-record = synthetic_record(50)
-t0 = time.perf_counter()
-encode_run(record)
-print(time.perf_counter() - t0)
-"""
+def mcap_reader_s(data: bytes, repeats: int) -> float:
+    """mcap.reader + mcap-protobuf-support: every /sample and /events message decoded to a
+    protobuf object (best time)."""
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    def read() -> int:
+        reader = make_reader(io.BytesIO(data), decoder_factories=[DecoderFactory()])
+        return sum(1 for _ in reader.iter_decoded_messages(topics=["/sample", "/events"]))
+
+    seconds, _ = best_of(read, repeats, warmup=0)
+    return seconds
 
 
-def first_encode_s(cache_dir: str) -> float:
-    """Seconds of the first encode_run in a new process with no bytecode cache (`cache_dir`)."""
-    here = Path(__file__).resolve().parent
-    code = COMPILE_PROBE.format(root=str(here.parent), bench=str(here))
-    env = {**os.environ, "PYTHONPYCACHEPREFIX": cache_dir}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                         check=True)
-    return float(out.stdout.strip().splitlines()[-1])
+def speed_figures(record, data: bytes, repeats: int) -> list[Figure]:
+    from slungcli.log.reader import read_run
+    from slungcli.log.writer import encode_run
 
-
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=24_029)
-    parser.add_argument("--no-baseline", action="store_true")
-    parser.add_argument("--no-memory", action="store_true",
-                        help="skip the peak memory of slung sim for 900 s and 7200 s")
-    parser.add_argument("--compile", action="store_true",
-                        help="time a first encode_run in a new process")
-    args = parser.parse_args()
-
-    if args.compile:
-        with tempfile.TemporaryDirectory() as cache:
-            cold, warm = first_encode_s(cache), first_encode_s(cache)
-        print(f"first encode_run in a new process: {cold:.2f} s with no bytecode cache, "
-              f"{warm:.2f} s with it")
-
-    t0 = time.perf_counter()
-    record = synthetic_record(args.samples)
-    print(f"synthetic record: {record.n_samples} samples ({time.perf_counter() - t0:.2f} s)")
     t0 = time.perf_counter()
     encode_run(record)
-    print(f"first encode_run (page faults, allocations): "
-          f"{time.perf_counter() - t0:.2f} s")
-
-    encode_s, data = best_of(lambda: encode_run(record))
-    n_messages = record.n_samples * len(SAMPLE_TOPICS) + len(record.events)
-    verdict = "ok" if encode_s <= TARGET_S else "SLOWER THAN TARGET"
-    print(f"encode_run: {encode_s:.3f} s for {n_messages} messages "
-          f"(target {TARGET_S} s: {verdict})")
-    print(f"file size: {len(data) / 1e6:.2f} MB ({len(data)} bytes)")
-
-    if not args.no_baseline:
-        base_s, base = best_of(lambda: baseline_encode(record), repeats=1)
-        print(f"baseline mcap Writer + json.dumps: {base_s:.2f} s, {len(base) / 1e6:.2f} MB; "
-              f"encode_run is {base_s / encode_s:.0f}x faster")
-
-    read_s, back = best_of(lambda: read_run(io.BytesIO(data)), repeats=1)
-    worst = float(np.max(np.abs(back.load_position_m - record.load_position_m)))
-    print(f"read_run (all topics): {read_s:.2f} s; max |load position error| {worst:.1e} m")
-    read_load_s, _ = best_of(lambda: read_run(io.BytesIO(data), ["/load"]), repeats=1)
-    print(f"read_run (/load only): {read_load_s:.2f} s")
-    if not args.no_memory:
-        with tempfile.TemporaryDirectory() as folder:
-            for duration in (900, 7200):
-                peak = sim_peak_mb(duration, Path(folder) / "run.mcap")
-                verdict = "ok" if peak <= MEMORY_TARGET_MB else "ABOVE TARGET"
-                print(f"slung sim --scenario 3 --duration {duration}: peak memory {peak:.0f} MB "
-                      f"(target {MEMORY_TARGET_MB} MB: {verdict})")
-    return 0 if encode_s <= TARGET_S else 1
-
-
-MEMORY_TARGET_MB = 200  # issue 8 B.3, for 7200 s of scenario 3
+    first = time.perf_counter() - t0
+    encode_s, _ = best_of(lambda: encode_run(record), repeats, warmup=0)
+    library_s = mcap_writer_s(data, max(1, repeats // 2))
+    print(f"  encode_run ({record.n_samples} samples): first call {first:.3f} s, best of "
+          f"{repeats} {encode_s:.3f} s; the same messages through mcap.writer.Writer (zstd "
+          f"chunks, the loop alone): {library_s:.3f} s = {library_s / encode_s:.1f}x")
+    read_s, _ = best_of(lambda: read_run(io.BytesIO(data)), repeats)
+    try:
+        library_read_s = mcap_reader_s(data, max(1, repeats // 2))
+        read_note = (f"mcap reader + mcap-protobuf-support decoding the same messages "
+                     f"{library_read_s:.3f} s = {library_read_s / read_s:.1f}x")
+    except ImportError as error:
+        library_read_s, read_note = None, f"mcap-protobuf-support missing: {error}"
+    print(f"  read_run (/sample, /events): best of {repeats} {read_s:.3f} s; {read_note}")
+    figures = [Figure(f"log: encode_run, scenario 3 (best of {repeats})", encode_s,
+                      ENCODE_TARGET_S, note=f"first call {first:.3f} s"),
+               Figure("log: mcap.writer.Writer, same messages / encode_run", library_s / encode_s,
+                      unit="x", note=f"{library_s:.3f} s")]
+    figures.append(Figure(f"log: read_run, scenario 3 (best of {repeats})", read_s))
+    if library_read_s is not None:
+        figures.append(Figure("log: mcap reader + protobuf decode / read_run",
+                              library_read_s / read_s, unit="x",
+                              note=f"{library_read_s:.3f} s"))
+    return figures
 
 
 def sim_peak_mb(duration_s: float, out: Path) -> float:
@@ -279,10 +205,50 @@ def sim_peak_mb(duration_s: float, out: Path) -> float:
         "except OSError:\n"
         "    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
     )
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    env = {**os.environ, "PYTHONPATH": str(BENCH.parent)}
     proc = subprocess.run([sys.executable, "-c", code, str(duration_s), str(out)], env=env,
                           capture_output=True, text=True, timeout=600, check=True)
     return float(proc.stdout.split()[-1])
+
+
+def memory_figures(durations: tuple[int, ...]) -> list[Figure]:
+    import tempfile
+
+    figures = []
+    with tempfile.TemporaryDirectory() as folder:
+        for duration in durations:
+            peak = sim_peak_mb(duration, Path(folder) / "run.mcap")
+            print(f"  slung sim --scenario 3 --duration {duration}: peak memory {peak:.0f} MB")
+            figures.append(Figure(f"sim --scenario 3 --duration {duration}: peak memory", peak,
+                                  MEMORY_TARGET_MB, unit="MB"))
+    return figures
+
+
+def run(quick: bool = False, memory: bool = True) -> list[Figure]:
+    from slungcli.log.writer import encode_run
+
+    print("== the scenario-3 log (format 3)")
+    t0 = time.perf_counter()
+    record = scenario3_record()
+    data = encode_run(record)
+    print(f"  simulated and encoded in {time.perf_counter() - t0:.2f} s")
+    figures, _ = size_figures(data)
+    figures += floor_figures(record, len(data), quick)
+    figures += speed_figures(record, data, 3 if quick else 5)
+    if memory:
+        figures += memory_figures((900, 7200))
+    return figures
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--no-memory", action="store_true",
+                        help="skip the peak memory of slung sim for 900 s and 7200 s")
+    args = parser.parse_args()
+    for f in run(args.quick, memory=not args.no_memory):
+        print(f"{f.verdict:5} {f.name}: {f.value} {f.unit} (target {f.target}) {f.note}")
+    return 0
 
 
 if __name__ == "__main__":

@@ -1,17 +1,17 @@
 """Speed of `slung sim --scenario 3` (issue 3, "Speed"): the process, the loop, the log.
 
-Figures (each best of N, N printed):
+Figures (each best of N or median of N, N printed; the log of the run: bench_log.py):
 - the whole `slung sim --scenario 3 -o FILE --quiet` process, start to written file, warm caches
-  and as on a fresh install: nothing is compiled at run time (the C kernel is built by pip), so
-  the cold case is a run with no bytecode cache at all (PYTHONPYCACHEPREFIX pointing to a new,
-  empty folder: every module of slung and its dependencies is compiled from source);
+  (median, with the machine's load) and as on a fresh install: nothing is compiled at run time
+  (the C kernel is built by pip), so the cold case is a run with no bytecode cache at all
+  (PYTHONPYCACHEPREFIX pointing to a new, empty folder: every module of slung and its
+  dependencies is compiled from source);
 - a 180 s flight (`--duration 180`), next to the baselines the issue cites;
 - the integration loop alone: slung's kernel (the function `simulate` calls) over all 240,277
   steps, in ns per step (no copy of the physics lives in bench/: the kernel is compared with the
   Python reference below);
 - the Python reference (sim/rk4.py, the pure-Python fallback) over a short span, extrapolated,
   its agreement with the kernel and the kernel's speed-up over it;
-- encoding and writing the log of the real scenario-3 run;
 - where the time of the process goes: a phase breakdown and imports by package.
 
     python bench/bench_sim.py [--quick] [--profile]
@@ -41,6 +41,7 @@ BUILD = BENCH / "build"
 sys.path.insert(0, str(ROOT))
 
 SCENARIO = 3
+TARGET_PROCESS_S = 0.35  # issue 15: `slung sim --scenario 3`, whole process
 FLIGHT_S_BASELINE = 180.0
 # the issue's baselines on this 2-core machine (not run here)
 BASELINES = (("udaan (200 Hz)", 29.0), ("RotorPy (1 kHz)", 312.0))
@@ -64,6 +65,21 @@ class Figure:
         if self.target is None:
             return "-"
         return "PASS" if self.value <= self.target else "MISS"
+
+
+def load_text() -> str:
+    """The machine's load, for beside a timing (a busy machine inflates every wall time)."""
+    try:
+        one, five, _ = os.getloadavg()
+    except OSError:
+        return "load unknown"
+    return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} cores"
+
+
+def median(values: list[float]) -> float:
+    ordered = sorted(values)
+    mid = len(ordered) // 2
+    return ordered[mid] if len(ordered) % 2 else (ordered[mid - 1] + ordered[mid]) / 2
 
 
 def slung_bin() -> str:
@@ -118,10 +134,10 @@ def time_process(env: dict[str, str], out: Path, *extra: str) -> float:
 
 
 def _timed_runs(n: int, env: dict[str, str], out: Path, *extra: str) -> tuple[list[float], float]:
-    """n runs: their wall times and the least CPU time among them."""
+    """n runs: their wall times and the median CPU time among them."""
     CPU_S.clear()
     times = [time_process(env, out, *extra) for _ in range(n)]
-    return times, min(CPU_S)
+    return times, median(CPU_S)
 
 
 def process_figures(repeats: int, fresh_repeats: int) -> list[Figure]:
@@ -131,13 +147,15 @@ def process_figures(repeats: int, fresh_repeats: int) -> list[Figure]:
     figures = []
 
     time_process(env, out)  # warm-up
+    load = load_text()
     times, cpu = _timed_runs(repeats, env, out)
-    warm = min(times)
-    print(f"  warm caches, best of {repeats} after 1 warm-up: {warm:.3f} s "
-          f"(all: {', '.join(f'{t:.2f}' for t in times)}; least CPU time {cpu:.3f} s)")
-    # issue 8, C.3: at most 0.4 s (issue 3 asked 1 s)
-    figures.append(Figure(f"sim --scenario 3, whole process, warm (best of {repeats})", warm,
-                          0.4, note=f"CPU time {cpu:.2f} s"))
+    warm = median(times)
+    print(f"  warm caches, median of {repeats} after 1 warm-up: {warm:.3f} s "
+          f"(all: {', '.join(f'{t:.2f}' for t in times)}; median CPU time {cpu:.3f} s; {load})")
+    # issue 15: at most 0.35 s on an idle 2-core machine (issue 8 asked 0.4 s, issue 3 1 s)
+    figures.append(Figure(f"sim --scenario 3, whole process, warm (median of {repeats})", warm,
+                          TARGET_PROCESS_S, note=f"best {min(times):.3f} s, CPU time {cpu:.2f} "
+                          f"s; {load.split(' (')[0]}"))
 
     # a user's machine keeps the bytecode of slung's own modules; this environment may not
     # (PYTHONDONTWRITEBYTECODE), so show that case too: bytecode kept under bench/build
@@ -147,10 +165,10 @@ def process_figures(repeats: int, fresh_repeats: int) -> list[Figure]:
         time_process(env_pyc, out)  # warm-up: writes the .pyc files
         n = max(2, repeats - 2)
         times, cpu = _timed_runs(n, env_pyc, out)
-        print(f"  warm, with .pyc files kept (PYTHONDONTWRITEBYTECODE unset), best of {n}: "
-              f"{min(times):.3f} s (least CPU time {cpu:.3f} s)")
-        figures.append(Figure(f"  same, .pyc kept (best of {n})", min(times), 0.4,
-                              note=f"CPU time {cpu:.2f} s"))
+        print(f"  warm, with .pyc files kept (PYTHONDONTWRITEBYTECODE unset), median of {n}: "
+              f"{median(times):.3f} s (median CPU time {cpu:.3f} s)")
+        figures.append(Figure(f"  same, .pyc kept (median of {n})", median(times),
+                              TARGET_PROCESS_S, note=f"CPU time {cpu:.2f} s"))
 
     fresh = []
     CPU_S.clear()
@@ -396,33 +414,6 @@ def fallback_figures(n_steps: int = FALLBACK_STEPS, repeats: int = 2) -> list[Fi
 
 
 # ---------------------------------------------------------------------------------------------
-# The log of the real run
-
-
-def log_figures(repeats: int) -> list[Figure]:
-    from slungcli.cli.common import write_atomic
-    from slungcli.log.writer import encode_run
-    from slungcli.mission import load_mission_file, scenario_path
-    from slungcli.sim.closed_loop import simulate
-
-    mission = load_mission_file(scenario_path(SCENARIO))
-    text = Path(mission.source).read_text(encoding="utf-8")
-    record = simulate(mission, mission_yaml=text).record
-    out = BUILD / "scenario-3-encode.mcap"
-    t0 = time.perf_counter()
-    encode_run(record)
-    first = time.perf_counter() - t0
-    t_enc, data = best_of(lambda: encode_run(record), repeats, warmup=0)
-    t_all, _ = best_of(lambda: write_atomic(out, encode_run(record)), repeats,
-                       warmup=0)
-    print(f"  encode_run of the real scenario-3 record ({record.n_samples} samples): first call "
-          f"{first:.3f} s (compiled formatter start-up), then best of {repeats}: {t_enc:.3f} s; "
-          f"encode + write_atomic {t_all:.3f} s; {len(data) / 1e6:.2f} MB")
-    return [Figure(f"log: encode + write, scenario 3 (best of {repeats})", t_all, 0.3,
-                   note=f"encode alone {t_enc:.3f} s, {len(data) / 1e6:.1f} MB")]
-
-
-# ---------------------------------------------------------------------------------------------
 # Where the process's time goes
 
 
@@ -498,8 +489,6 @@ def run(quick: bool = False, with_profile: bool = False) -> list[Figure]:
     print("== long hovers: cost linear in flight time")
     figures += hover_figures(3)
     figures += fallback_figures()
-    print("== the log of the real run")
-    figures += log_figures(repeats)
     print("== where the process's time goes")
     phase_breakdown()
     import_breakdown()

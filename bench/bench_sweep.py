@@ -5,7 +5,7 @@ worker.
     python bench/bench_sweep.py [--runs 1000] [--quick]
 
 - kernel: the time spent in `kernel.rk4_run` of one scenario-3 run (240 s of flight), in
-  process; per run (serial): `runner.execute` of one run (mission, simulation, log values,
+  process; per run (serial): `runner.execute` of one run (mission, simulation,
   metrics, verdict) in process, best of 3; on top of the kernel: the difference;
 - -j 2: a random sweep of scenario 3 over load mass and cable length through
   `session.run_sweep` (spawn pool, table written), wall time; parallel efficiency: serial time
@@ -30,6 +30,8 @@ sys.path.insert(0, str(BENCH.parent))
 sys.path.insert(0, str(BENCH))
 
 from bench_sim import Figure  # noqa: E402
+
+TARGET_OVERHEAD_MS = 12.0  # issue 15 (22 ms before, when runs were rounded to log values)
 
 SWEEP = """\
 scenario: 3
@@ -134,7 +136,7 @@ def run(runs: int = 1000, quick: bool = False) -> list[Figure]:
         print(f"  one run in process: {whole * 1e3:.1f} ms, of which the kernel "
               f"{k * 1e3:.1f} ms")
         figures.append(Figure("sweep: per run on top of the kernel (scenario 3)",
-                              (whole - k) * 1e3, 10.0, unit="ms",
+                              (whole - k) * 1e3, TARGET_OVERHEAD_MS, unit="ms",
                               note=f"run {whole * 1e3:.0f} ms, kernel {k * 1e3:.0f} ms"))
         n = 100 if quick else runs
         wall, inside = sweep_run(folder, n, 2)

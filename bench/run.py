@@ -1,15 +1,17 @@
-"""`make bench`: every speed, memory and size figure of issues 3, 4, 8, 10 and 11, then one table
-with the targets.
+"""`make bench`: every speed, memory and size figure of issues 3, 4, 8, 10, 11 and 15, then one
+table with the targets.
 
 Runs bench_sim.py (the `slung sim` process, the kernel against its Python reference, the long
-hover, the log of the real run, where the time goes), bench_log.py (the log encoder on a
-synthetic record, the memory of long flights), the scenario-3 log's size and what it is made of,
-`slung --help`, bench_analyze.py (`slung analyze`, its memory on a 3600 s log) and
-bench_sweep.py (`slung sweep`: 1000 runs of scenario 3 with -j 2, mode check, Dask, memory).
-Always exits 0: a missed target is a figure to act on, not a broken build. About four minutes
-on the 2-core machine (the sweep's 1000 runs are two and a half of them); figures are best of
-N or medians (N is in each name) and are pessimistic when other jobs load the machine (the
-load is printed).
+hover, where the time goes), bench_flight.py (every real-flight feature against plain scenario
+3), bench_log.py (the scenario-3 log: size, float64 floor, messages per sample, the writer and
+the reader against the mcap library; the memory of long flights), `slung --help`,
+bench_analyze.py (`slung analyze`, its memory on a 3600 s log) and bench_sweep.py (`slung
+sweep`: the cost per run on top of the kernel, 1000 runs of scenario 3 with -j 2, mode check,
+Dask, memory). Always exits 0: a missed target is a figure to act on, not a broken build. About
+five minutes on the 2-core machine (the sweep's 1000 runs are two and a half of them); --quick
+(fewer repeats, 100 sweep runs, no long-flight memory) about two. Figures are best of N or
+medians (N is in each name) and are pessimistic when other jobs load the machine: the load is
+printed at the start, at the end and beside the whole-process times.
 
     python bench/run.py [--quick]
 """
@@ -17,9 +19,7 @@ load is printed).
 from __future__ import annotations
 
 import argparse
-import os
 import platform
-import re
 import subprocess
 import sys
 import time
@@ -31,39 +31,10 @@ sys.path.insert(0, str(BENCH.parent))
 
 import bench_analyze  # noqa: E402  (bench/ is not a package)
 import bench_flight  # noqa: E402
+import bench_log  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_sweep  # noqa: E402
-from bench_sim import Figure  # noqa: E402
-
-
-def load_text() -> str:
-    try:
-        one, five, _ = os.getloadavg()
-    except OSError:
-        return "load unknown"
-    return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} cores"
-
-
-def log_figures() -> list[Figure]:
-    """bench_log.py as it is (its own synthetic record), without its slow json.dumps baseline."""
-    print("== the log encoder on bench_log.py's synthetic record")
-    proc = subprocess.run([sys.executable, str(BENCH / "bench_log.py"), "--no-baseline"],
-                          capture_output=True, text=True)
-    for line in proc.stdout.splitlines():
-        print(f"  {line}")
-    match = re.search(r"encode_run: ([0-9.]+) s", proc.stdout)
-    if match is None:
-        print(f"  bench_log.py failed (exit {proc.returncode}): {proc.stderr.strip()[-500:]}")
-        return [Figure("log: encode_run, synthetic record (bench_log.py)", None, 0.3,
-                       note="bench_log.py failed")]
-    figures = [Figure("log: encode_run, synthetic record (bench_log.py, best of 3)",
-                      float(match.group(1)), 0.3)]
-    for duration in ("900", "7200"):
-        peak = re.search(rf"--duration {duration}: peak memory ([0-9.]+) MB", proc.stdout)
-        figures.append(Figure(f"sim --scenario 3 --duration {duration}: peak memory",
-                              float(peak.group(1)) if peak else None, 200.0, unit="MB",
-                              note="" if peak else "not measured"))
-    return figures
+from bench_sim import Figure, load_text  # noqa: E402
 
 
 def help_figure(repeats: int) -> Figure:
@@ -80,33 +51,6 @@ def help_figure(repeats: int) -> Figure:
             times.append(time.perf_counter() - t0)
     return Figure(f"slung --help, whole process (median of {repeats})",
                   statistics.median(times[1:]), 0.15)
-
-
-def size_figures() -> list[Figure]:
-    """The scenario-3 log's size, and what it is made of: the compressed chunks (the numbers
-    in JSON) and the Message Index records (16 bytes per message, never compressed, which
-    Foxglove's indexed reader needs)."""
-    import tempfile
-
-    from mcap.reader import make_reader
-
-    slung = str(Path(sys.executable).with_name("slung"))
-    with tempfile.TemporaryDirectory() as folder:
-        log = Path(folder) / "s3.mcap"
-        subprocess.run([slung, "sim", "--scenario", "3", "-o", str(log), "--quiet"],
-                       capture_output=True, check=True)
-        size = log.stat().st_size
-        with log.open("rb") as handle:
-            summary = make_reader(handle).get_summary()
-    chunks = sum(c.compressed_size for c in summary.chunk_indexes)
-    raw = sum(c.uncompressed_size for c in summary.chunk_indexes)
-    index = sum(c.message_index_length for c in summary.chunk_indexes)
-    messages = summary.statistics.message_count
-    print(f"== the scenario-3 log: {size / 1e6:.2f} MB: chunks {chunks / 1e6:.2f} MB "
-          f"({raw / 1e6:.1f} MB of JSON, zstd), message indexes {index / 1e6:.2f} MB "
-          f"({messages} messages x 16 bytes), the rest {(size - chunks - index) / 1e6:.2f} MB")
-    return [Figure("log size, scenario 3", size / 1e6, 3.5, unit="MB",
-                   note=f"message indexes {index / 1e6:.2f} MB, chunks {chunks / 1e6:.2f} MB")]
 
 
 def format_value(f: Figure) -> str:
@@ -158,8 +102,7 @@ def main() -> int:
           f"{platform.machine()}; {load_text()}")
     figures = bench_sim.run(quick=args.quick)
     figures += bench_flight.run(quick=args.quick)
-    figures += log_figures()
-    figures += size_figures()
+    figures += bench_log.run(quick=args.quick, memory=not args.quick)
     figures.append(help_figure(5 if args.quick else 11))
     figures += bench_analyze.run(quick=args.quick)
     figures += bench_sweep.run(quick=args.quick)

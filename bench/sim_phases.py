@@ -51,7 +51,7 @@ def main(out: str) -> None:
     mark("import slungcli.sim.closed_loop (model, control, kernel)")
     from slungcli.log import writer  # noqa: F401
 
-    mark("import slungcli.log.writer (zstandard, formatter)")
+    mark("import slungcli.log.writer (zstandard, protobuf descriptors)")
     from slungcli.sim import stability
 
     mark("import slungcli.sim.stability")
@@ -80,7 +80,7 @@ def main(out: str) -> None:
 
     load, check, ref, run = ("mission load (YAML, validation)", "stability check at hover",
                              "reference set-up (plan)",
-                             "simulate_to_file (set-up, kernel, render, compress, write)")
+                             "simulate_to_file (set-up, kernel, encode, compress, write)")
     wrap(cli_sim, "load_mission", load)
     wrap(stability, "check_hover", check)
     wrap(sim_setup, "_reference_setup", ref)
@@ -91,11 +91,11 @@ def main(out: str) -> None:
     t_app_done = time.time()
     t = dict(timers)
     typer_s = entered[load] - t_app
-    # the log is rendered, compressed and written chunk by chunk as the kernel runs: one phase
+    # the log is encoded, compressed and written chunk by chunk as the kernel runs: one phase
     rows = [*marks,
             ("typer: option parsing before the command body", typer_s),
             (load, t[load]), (check, t[check]), (ref, t[ref]),
-            ("kernel + render + compress + write (streamed)", t[run] - t[check] - t[ref])]
+            ("kernel + encode + compress + write (streamed)", t[run] - t[check] - t[ref])]
     accounted = typer_s + t[load] + t[run]
     rows.append(("rest of the command (checks, warnings)", app_s - accounted))
     print(json.dumps({"t_enter": T_ENTER, "t_app_done": t_app_done, "t_exit": time.time(),
