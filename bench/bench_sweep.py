@@ -5,8 +5,9 @@ worker.
     python bench/bench_sweep.py [--runs 1000] [--quick]
 
 - kernel: the time spent in `kernel.rk4_run` of one scenario-3 run (240 s of flight), in
-  process; per run (serial): `runner.execute` of one run (mission, simulation,
-  metrics, verdict) in process, best of 3; on top of the kernel: the difference;
+  process; per run (serial): `runner.execute` of one run (mission, simulation, metrics,
+  verdict) in process, best of N; on top of the kernel: the difference, in wall time and in
+  the thread's CPU time (steadier on a loaded machine);
 - -j 2: a random sweep of scenario 3 over load mass and cable length through
   `session.run_sweep` (spawn pool, table written), wall time; parallel efficiency: serial time
   per run x runs / (2 x wall);
@@ -29,7 +30,7 @@ BENCH = Path(__file__).resolve().parent
 sys.path.insert(0, str(BENCH.parent))
 sys.path.insert(0, str(BENCH))
 
-from bench_sim import Figure  # noqa: E402
+from bench_sim import Figure, load_text  # noqa: E402
 
 TARGET_OVERHEAD_MS = 12.0  # issue 15 (22 ms before, when runs were rounded to log values)
 
@@ -53,37 +54,40 @@ def _spec(folder: Path, runs: int, extra: str = "", name: str = "s.yaml"):
     return load_sweep_file(path)
 
 
-def kernel_and_overhead(folder: Path) -> tuple[float, float]:
-    """(kernel s, whole run s) of one scenario-3 run, best of 3."""
+def kernel_and_overhead(folder: Path, repeats: int = 3) -> tuple[float, float, float, float]:
+    """(kernel s, whole run s) of one scenario-3 run, wall time, best of `repeats`; then the
+    same two in CPU time of this thread (a run is single-threaded: on a loaded machine its CPU
+    time is the steadier measure of what it costs)."""
     from slungcli.sim import closed_loop, kernel
     from slungcli.sweep.runner import execute, tasks, tune_malloc
 
     tune_malloc()  # as in every sweep worker (run_batch)
     spec = _spec(folder, 3)
     task = tasks(spec)[0]
-    spent = [0.0]
+    spent = [0.0, 0.0]
     real = kernel.rk4_run
 
     def timed(*args, **kwargs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         try:
             return real(*args, **kwargs)
         finally:
             spent[0] += time.perf_counter() - t0
+            spent[1] += time.thread_time() - c0
 
-    best_kernel, best_run = float("inf"), float("inf")
+    best = [float("inf")] * 4
     closed_loop.kernel.rk4_run = timed
     try:
         execute(spec, task)  # warm
-        for _ in range(3):
-            spent[0] = 0.0
-            t0 = time.perf_counter()
+        for _ in range(repeats):
+            spent[:] = [0.0, 0.0]
+            t0, c0 = time.perf_counter(), time.thread_time()
             execute(spec, task)
-            best_run = min(best_run, time.perf_counter() - t0)
-            best_kernel = min(best_kernel, spent[0])
+            measured = (spent[0], time.perf_counter() - t0, spent[1], time.thread_time() - c0)
+            best = [min(a, b) for a, b in zip(best, measured, strict=True)]
     finally:
         closed_loop.kernel.rk4_run = real
-    return best_kernel, best_run
+    return best[0], best[1], best[2], best[3]
 
 
 def sweep_wall(folder: Path, runs: int, jobs: int, dask: str | None = None,
@@ -132,12 +136,17 @@ def run(runs: int = 1000, quick: bool = False) -> list[Figure]:
     figures = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        k, whole = kernel_and_overhead(folder)
+        k, whole, k_cpu, whole_cpu = kernel_and_overhead(folder, 3 if quick else 7)
         print(f"  one run in process: {whole * 1e3:.1f} ms, of which the kernel "
-              f"{k * 1e3:.1f} ms")
-        figures.append(Figure("sweep: per run on top of the kernel (scenario 3)",
+              f"{k * 1e3:.1f} ms: {(whole - k) * 1e3:.1f} ms on top; CPU time {whole_cpu * 1e3:.1f}"
+              f" ms, kernel {k_cpu * 1e3:.1f} ms: {(whole_cpu - k_cpu) * 1e3:.1f} ms on top "
+              f"({load_text()})")
+        figures.append(Figure("sweep: per run on top of the kernel (scenario 3, wall)",
                               (whole - k) * 1e3, TARGET_OVERHEAD_MS, unit="ms",
                               note=f"run {whole * 1e3:.0f} ms, kernel {k * 1e3:.0f} ms"))
+        figures.append(Figure("sweep: per run on top of the kernel (scenario 3, CPU)",
+                              (whole_cpu - k_cpu) * 1e3, TARGET_OVERHEAD_MS, unit="ms",
+                              note=f"run {whole_cpu * 1e3:.0f} ms, kernel {k_cpu * 1e3:.0f} ms"))
         n = 100 if quick else runs
         wall, inside = sweep_run(folder, n, 2)
         scaled = wall * 1000 / n
