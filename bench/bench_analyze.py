@@ -53,11 +53,20 @@ def scenario_log() -> Path:
     return log
 
 
+CPU_S: list[float] = []  # CPU time (user + system) of each command timed
+
+
 def time_command(argv: list[str], env: dict[str, str] | None = None) -> float:
-    """Wall time of one run; exit 0 (all criteria pass) and 1 (one fails) are both results."""
+    """Wall time of one run (its CPU time goes to CPU_S); exit 0 (all criteria pass) and 1 (one
+    fails) are both results."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(argv, capture_output=True, text=True, env=env or dict(os.environ))
     elapsed = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU_S.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
     if proc.returncode not in (0, 1):
         raise RuntimeError(f"{' '.join(argv)}: exit {proc.returncode}: {proc.stderr.strip()}")
     return elapsed
@@ -106,12 +115,14 @@ def command_figures(log: Path, repeats: int, plot_repeats: int) -> list[Figure]:
     argv = [slung_bin(), "analyze", str(log)]
     time_command(argv)  # warm-up
     load = load_text()
+    CPU_S.clear()
     times = [time_command(argv) for _ in range(repeats)]
-    table_s = median(times)
+    table_s, cpu = median(times), median(CPU_S)
     print(f"  slung analyze LOG: {table_s:.3f} s (median of {repeats} after 1 warm-up; best "
-          f"{min(times):.3f} s; {load})")
+          f"{min(times):.3f} s; median CPU time {cpu:.3f} s; {load})")
     figures = [Figure(f"analyze, whole command, no plots (median of {repeats})", table_s,
-                      TARGET_TABLE_S, note=f"best {min(times):.3f} s; {load.split(' (')[0]}")]
+                      TARGET_TABLE_S, note=f"best {min(times):.3f} s, CPU time {cpu:.2f} s; "
+                      f"{load.split(' (')[0]}")]
     # A user's machine keeps the bytecode of slung's own modules; this environment may not
     # (PYTHONDONTWRITEBYTECODE), so show that case too: bytecode kept under bench/build.
     if os.environ.get("PYTHONDONTWRITEBYTECODE"):
