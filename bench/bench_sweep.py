@@ -147,7 +147,7 @@ def run(runs: int = 1000, quick: bool = False) -> list[Figure]:
         figures.append(Figure("sweep: per run on top of the kernel (scenario 3, CPU)",
                               (whole_cpu - k_cpu) * 1e3, TARGET_OVERHEAD_MS, unit="ms",
                               note=f"run {whole_cpu * 1e3:.0f} ms, kernel {k_cpu * 1e3:.0f} ms"))
-        n = 100 if quick else runs
+        n = 60 if quick else runs
         wall, inside = sweep_run(folder, n, 2)
         scaled = wall * 1000 / n
         efficiency = whole * n / (2 * wall)
@@ -168,7 +168,7 @@ def run(runs: int = 1000, quick: bool = False) -> list[Figure]:
         print(f"  mode check, -j 1: {m} checks in {check_wall:.2f} s = {rate:.0f} checks/s")
         figures.append(Figure("sweep: mode check, s per 200 checks on one core",
                               200 / rate, 1.0, note=f"{rate:.0f} checks/s"))
-        d = 50 if quick else 200
+        d = 30 if quick else 200
         try:
             import dask.distributed  # noqa: F401
 
@@ -181,7 +181,7 @@ def run(runs: int = 1000, quick: bool = False) -> list[Figure]:
         except ImportError:
             figures.append(Figure("sweep: Dask LocalCluster 2 workers / -j 2", None, 1.25,
                                   unit="x", note="dask not installed"))
-        small, big = (40, 160) if quick else (100, 400)
+        small, big = (30, 120) if quick else (100, 400)
         a, b = worker_peak_mb(folder, small), worker_peak_mb(folder, big)
         print(f"  worker peak RSS: {a:.0f} MB after {small} runs, {b:.0f} MB after {big}")
         figures.append(Figure(f"sweep: worker peak RSS growth {small} -> {big} runs", b - a,

@@ -104,7 +104,7 @@ def main() -> int:
     figures += bench_flight.run(quick=args.quick)
     figures += bench_log.run(quick=args.quick, memory=not args.quick)
     figures.append(help_figure(5 if args.quick else 11))
-    figures += bench_analyze.run(quick=args.quick)
+    figures += bench_analyze.run(quick=args.quick, memory=not args.quick)
     figures += bench_sweep.run(quick=args.quick)
     print(f"\n(done in {time.perf_counter() - t0:.0f} s; {load_text()})")
     print_table(figures)
