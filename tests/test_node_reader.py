@@ -3,9 +3,10 @@ stream readers, protobufjs decoding each message from the log's own FileDescript
 of slung's) reads every message of real logs, and every number of /sample it decodes equals the
 simulator's float64 bit for bit.
 
-The runs: scenario 3 (a paper run: no real-flight feature) and missions/delivery.yaml, which has
+The runs: scenario 3 (a paper run: no real-flight feature), missions/delivery.yaml, which has
 every real-flight feature (hybrid cable, motors, wind, measured: the parts `motors`, `wind`,
-`measured` and the hybrid cable's fields of `cable`). Skipped when node or npm is missing; runs
+`measured` and the hybrid cable's fields of `cable`), and missions/slack-snap.yaml for its
+events (`/events`, between samples). Skipped when node or npm is missing; runs
 `npm install` into tests/js when its node_modules is missing.
 """
 
@@ -63,10 +64,12 @@ def _number(value) -> float:
     return float(value)
 
 
+MISSIONS = REPO / "slungcli" / "missions"
 RUNS = {
     "scenario3": lambda: _short(scenario(3), 1.0),
-    "delivery": lambda: _short(load_mission(REPO / "slungcli" / "missions" / "delivery.yaml"),
-                               2.0),
+    "delivery": lambda: _short(load_mission(MISSIONS / "delivery.yaml"), 2.0),
+    # events (foxglove.Log) between samples: slack at 0.611 s, snap, the phase at 2.7745... s
+    "slack-snap": lambda: _short(load_mission(MISSIONS / "slack-snap.yaml"), 3.0),
 }
 
 
@@ -80,9 +83,11 @@ def run(request):
     return _run(request.param)
 
 
-def test_the_runs_cover_every_real_flight_feature() -> None:
-    # the delivery run is here for its features: the test must not silently lose one
+def test_the_runs_cover_every_real_flight_feature_and_events() -> None:
+    # the delivery run is here for its features, slack-snap for its events: the test must not
+    # silently lose them
     assert features_of(_run("delivery").record) == FEATURES
+    assert len(_run("slack-snap").record.events) >= 3
 
 
 def test_node_reads_every_message_and_the_same_numbers(node: str, run, tmp_path: Path) -> None:
@@ -97,6 +102,7 @@ def test_node_reads_every_message_and_the_same_numbers(node: str, run, tmp_path:
     assert report["topics"]["/sample"] == n
     # /tf and /scene at the display rate: a quarter of the samples, give or take the first
     assert report["topics"]["/tf"] == report["topics"]["/scene"] == (n - 1) // 4 + 1
+    assert report["topics"].get("/events", 0) == len(record.events)
     assert report["messages"] == sum(report["topics"].values())
     assert report["metadata"] == ["slung.run", "slung.scene"]
     assert report["attachments"] == ["mission.yaml", "mission.json"]
