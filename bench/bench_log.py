@@ -39,6 +39,9 @@ SIZE_TARGET_MB = 8.5
 MESSAGES_PER_SAMPLE_TARGET = 1.6
 ENCODE_TARGET_S = 0.3  # issue 8: encoding the scenario-3 log
 MEMORY_TARGET_MB = 200  # issue 8 B.3, for 7200 s of scenario 3
+# the names of the library figures (run.py sets them against the whole commands' times)
+MCAP_WRITER = "log: mcap.writer.Writer, the same messages (the loop)"
+MCAP_READER = "log: mcap reader + mcap-protobuf-support, the same messages"
 
 
 def scenario3_record():
@@ -180,13 +183,11 @@ def speed_figures(record, data: bytes, repeats: int) -> list[Figure]:
     print(f"  read_run (/sample, /events): best of {repeats} {read_s:.3f} s; {read_note}")
     figures = [Figure(f"log: encode_run, scenario 3 (best of {repeats})", encode_s,
                       ENCODE_TARGET_S, note=f"first call {first:.3f} s"),
-               Figure("log: mcap.writer.Writer, same messages / encode_run", library_s / encode_s,
-                      unit="x", note=f"{library_s:.3f} s")]
+               Figure(MCAP_WRITER, library_s, note=f"{library_s / encode_s:.1f}x encode_run")]
     figures.append(Figure(f"log: read_run, scenario 3 (best of {repeats})", read_s))
     if library_read_s is not None:
-        figures.append(Figure("log: mcap reader + protobuf decode / read_run",
-                              library_read_s / read_s, unit="x",
-                              note=f"{library_read_s:.3f} s"))
+        figures.append(Figure(MCAP_READER, library_read_s,
+                              note=f"{library_read_s / read_s:.1f}x read_run"))
     return figures
 
 

@@ -93,6 +93,24 @@ def print_table(figures: list[Figure]) -> None:
           f"{len(skipped)} SKIP")
 
 
+def library_shares(figures: list[Figure]) -> list[Figure]:
+    """Issue 15: use the mcap library wherever it costs at most 10 % of a command's time. The
+    library's writer and reader on the scenario-3 log's messages (bench_log.py) over the whole
+    `slung sim --scenario 3` and `slung analyze` processes (medians) of this run."""
+    by_name = {f.name.split(" (")[0]: f for f in figures}
+    pairs = ((bench_log.MCAP_WRITER, "sim --scenario 3, whole process, warm", "slung sim"),
+             (bench_log.MCAP_READER, "analyze, whole command, no plots", "slung analyze"))
+    out = []
+    for library, command, label in pairs:
+        a, b = by_name.get(library.split(" (")[0]), by_name.get(command)
+        if a is None or b is None or a.value is None or b.value is None:
+            continue
+        out.append(Figure(f"mcap library's share of {label} (same messages / the command)",
+                          a.value / b.value, unit="", note="the issue: the library where it "
+                          "costs <= 10 % of a command"))
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats (for a quick look)")
@@ -106,6 +124,7 @@ def main() -> int:
     figures.append(help_figure(5 if args.quick else 11))
     figures += bench_analyze.run(quick=args.quick, memory=not args.quick)
     figures += bench_sweep.run(quick=args.quick)
+    figures += library_shares(figures)
     print(f"\n(done in {time.perf_counter() - t0:.0f} s; {load_text()})")
     print_table(figures)
     return 0
