@@ -100,8 +100,11 @@ def test_node_reads_every_message_and_the_same_numbers(node: str, run, tmp_path:
     n = record.n_samples
     assert n > 50
     assert report["topics"]["/sample"] == n
-    # /tf and /scene at the display rate: a quarter of the samples, give or take the first
-    assert report["topics"]["/tf"] == report["topics"]["/scene"] == (n - 1) // 4 + 1
+    # /tf and /scene at the display rate: on every stride-th sample, the first included
+    stride = round(float(record.metadata["log_rate_hz"])
+                   / float(record.metadata["visual_rate_hz"]))
+    assert stride == 4  # 100 Hz and the default 25 Hz: this test's runs
+    assert report["topics"]["/tf"] == report["topics"]["/scene"] == (n - 1) // stride + 1
     assert report["topics"].get("/events", 0) == len(record.events)
     assert report["messages"] == sum(report["topics"].values())
     assert report["metadata"] == ["slung.run", "slung.scene"]
