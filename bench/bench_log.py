@@ -3,7 +3,8 @@ floor, messages per sample, the writer and the reader against the mcap library o
 messages, and the peak memory of long flights.
 
 Figures, all on the real scenario-3 run (simulated once in this process):
-- the log's size (target <= 8.5 MB) and what it is made of (chunks, message indexes, the rest);
+- the log's size (target <= 8.5 MB) and what it is made of (chunks, message indexes, the rest;
+  each topic's messages compressed alone);
 - the float64 floor: the run's /sample numbers alone (the layout's values matrix,
   `sample.numbers_of`: n samples x every double of the message) as float64 bytes, zstd at the
   writer's level and at level 19, sample-major (as in the messages) and field-major (each
@@ -109,11 +110,36 @@ def size_figures(data: bytes) -> tuple[list[Figure], dict[str, int]]:
           f"{(size - chunks - index) / 1e6:.2f} MB")
     print(f"  messages: {', '.join(f'{t} {n}' for t, n in counts.items())}: "
           f"{per_sample:.3f} per sample")
+    print("  each topic's messages alone, zstd in pieces of the writer's chunk size: "
+          + ", ".join(f"{t} {raw_mb:.2f} -> {packed_mb:.2f} MB"
+                      for t, (raw_mb, packed_mb) in topic_sizes(data).items()))
     return [Figure("log: size, scenario 3", size / 1e6, SIZE_TARGET_MB, unit="MB",
                    note=f"chunks {chunks / 1e6:.2f} MB, message indexes {index / 1e6:.2f} MB"),
             Figure("log: messages per sample, scenario 3", per_sample,
                    MESSAGES_PER_SAMPLE_TARGET, unit="",
                    note=f"{stats.message_count} messages, {counts['/sample']} samples")], counts
+
+
+def topic_sizes(data: bytes) -> dict[str, tuple[float, float]]:
+    """Per topic: its messages' bytes (MB) and those compressed alone as the writer would (zstd
+    at its level, CHUNK_BYTES pieces): what each topic costs in the log."""
+    import zstandard
+    from mcap.reader import make_reader
+
+    from slungcli.log.writer import CHUNK_BYTES, ZSTD_LEVEL
+
+    by_topic: dict[str, list[bytes]] = {}
+    for _, channel, message in make_reader(io.BytesIO(data)).iter_messages(
+            log_time_order=False):
+        by_topic.setdefault(channel.topic, []).append(message.data)
+    packer = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
+    out = {}
+    for topic, messages in by_topic.items():
+        raw = b"".join(messages)
+        packed = sum(len(packer.compress(raw[k : k + CHUNK_BYTES]))
+                     for k in range(0, len(raw), CHUNK_BYTES))
+        out[topic] = (len(raw) / 1e6, packed / 1e6)
+    return out
 
 
 def mcap_writer_s(data: bytes, repeats: int) -> float:
