@@ -12,6 +12,7 @@ from typing import Annotated
 import typer
 
 from slungcli.cli.common import EXIT_FAILED, app, check_folder, console, fail, stderr, write_atomic
+from slungcli.cli.figformat import FormatOpt, figure_formats
 
 # ---------------------------------------------------------------------------------------------
 # slung analyze
@@ -39,8 +40,9 @@ def analyze(
         help="Write a JUnit XML report, one test case per criterion.", show_default=False,
         metavar="FILE.xml")] = None,
     plots: Annotated[Path | None, typer.Option(
-        help="Write PNG figures into this folder (the whole set or nothing).",
+        help="Write the figures into this folder (the whole set or nothing; --format).",
         show_default=False, metavar="DIR")] = None,
+    formats: FormatOpt = None,
     criteria_file: Annotated[Path | None, typer.Option(
         "--criteria", help="YAML file of limits: `metric.name: {max: V}` (over the mission's).",
         show_default=False, metavar="FILE.yaml")] = None,
@@ -118,6 +120,7 @@ def analyze(
         if Path(json_out).is_dir():
             fail(f"{json_out}: --json is a folder; give a file name (or - for stdout)")
         check_folder(Path(json_out))
+    fig_formats = figure_formats(formats)
     if plots is not None:
         # the nearest existing path on the way up must be a folder, or mkdir fails at the end
         existing = next(p for p in (plots, *plots.parents) if p.exists())
@@ -201,7 +204,7 @@ def analyze(
                   for r, label in zip(results, labels, strict=True)]
         write_atomic(junit, junit_report(suites).encode())
     if plots is not None:
-        _write_plots(plots, results, labels)
+        _write_plots(plots, results, labels, fig_formats)
     if not all(r[5].passed for r in results):
         raise typer.Exit(EXIT_FAILED)
 
@@ -213,7 +216,8 @@ def _sample_window(window: dict, record) -> dict:
             "end_s": float(t[-1]) if t.shape[0] else None}
 
 
-def _write_plots(folder: Path, results: list, labels: list[str]) -> None:
+def _write_plots(folder: Path, results: list, labels: list[str],
+                 formats: tuple[str, ...] = ("png",)) -> None:
     """Every figure drawn in memory first, then written as a set (all or nothing)."""
     from slungcli.analysis.figures.compare import render_comparison_plots
     from slungcli.analysis.figures.run import render_plots
@@ -224,10 +228,11 @@ def _write_plots(folder: Path, results: list, labels: list[str]) -> None:
         if len(results) == 1:
             _, record, params, metrics, _, verdict = results[0]
             rendered = render_plots(record, metrics, params=params,
-                                            verdict=verdict_line(verdict))
+                                    verdict=verdict_line(verdict), formats=formats)
         else:
             rendered = render_comparison_plots([r[1] for r in results], labels,
-                                                       params=[r[2] for r in results])
+                                               params=[r[2] for r in results],
+                                               formats=formats)
     except ValueError as exc:  # a run without samples
         fail(f"{folder}: cannot draw the figures: {exc}")
     try:

@@ -23,6 +23,7 @@ from slungcli.cli.common import (
     fail,
     stderr,
 )
+from slungcli.cli.figformat import FormatOpt, figure_formats
 
 
 class _Progress:
@@ -70,7 +71,9 @@ def sweep(
         "--dask", metavar="ADDRESS|local", help="Run on a Dask scheduler at ADDRESS, or on a "
         "LocalCluster of -j workers ('local').")] = None,
     plots: Annotated[Path | None, typer.Option("--plots", metavar="DIR",
-                                               help="Write the figures to DIR.")] = None,
+                                               help="Write the figures to DIR (--format).")
+             ] = None,
+    formats: FormatOpt = None,
     json_out: Annotated[Path | None, typer.Option("--json", metavar="FILE",
                                                   help="Write the summary as JSON ('-': stdout).")
                         ] = None,
@@ -125,6 +128,7 @@ def sweep(
             from slungcli.sweep.dask import DASK_MISSING
 
             fail(DASK_MISSING)
+    fig_formats = figure_formats(formats)
     for folder, flag in ((logs, "--logs"), (plots, "--plots")):
         if folder is not None:
             if folder.exists() and not folder.is_dir():
@@ -165,7 +169,7 @@ def sweep(
     if plots is not None:
         from slungcli.sweep.figures import write_figures
 
-        write_figures(spec, outcome.rows, plots)
+        write_figures(spec, outcome.rows, plots, fig_formats)
     if doc["require_met"] is False:
         raise typer.Exit(EXIT_FAILED)
 

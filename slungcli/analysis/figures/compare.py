@@ -18,7 +18,7 @@ from slungcli.analysis.figures.axes import (
     _plot,
     mission_name,
 )
-from slungcli.analysis.figures.style import _legend, _png, _stacked, _style, write_figure_set
+from slungcli.analysis.figures.style import _legend, _stacked, _style, encoded, write_figure_set
 from slungcli.analysis.params import AnalysisParams
 from slungcli.analysis.tracking import position_error_norm_m
 from slungcli.log.record import RunRecord
@@ -38,7 +38,8 @@ def write_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str],
 
 
 def render_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str], *,
-                            params: Sequence[AnalysisParams] | None = None) -> dict[str, bytes]:
+                            params: Sequence[AnalysisParams] | None = None,
+                            formats: Sequence[str] = ("png",)) -> dict[str, bytes]:
     """Overlay figures of several runs, one line per run with a legend naming it:
     compare_swing.png (swing angle, and |(r1, r2)| on a log scale to compare decay rates),
     compare_error.png (|load position error|, log), compare_tension.png (tension, with each
@@ -93,7 +94,7 @@ def render_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str],
         differences(axes[2], lambda r: r.swing_angle_deg, "deg")
         axes[2].set_ylabel("swing angle\ndifference [deg]")
         _finish_overlay(axes, t_max)
-        paths["compare_swing.png"] = _png(fig)
+        paths.update(encoded("compare_swing", fig, formats))
 
         fig, axes = _stacked(2, 7.0, f"{title_names}: load position error compared")
         any_floored = False
@@ -124,7 +125,7 @@ def render_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str],
         _legend(ax)
         axes[1].set_ylabel("distance between\nthe loads [m]")
         _finish_overlay(axes, t_max)
-        paths["compare_error.png"] = _png(fig)
+        paths.update(encoded("compare_error", fig, formats))
 
         fig, axes = _stacked(2, 7.0, f"{title_names}: cable tension compared")
         for rec, p, label, color in zip(records, ps, labels, colors, strict=True):
@@ -138,7 +139,7 @@ def render_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str],
         differences(axes[1], lambda r: r.tension_n, "N")
         axes[1].set_ylabel("tension\ndifference [N]")
         _finish_overlay(axes, t_max)
-        paths["compare_tension.png"] = _png(fig)
+        paths.update(encoded("compare_tension", fig, formats))
     return paths
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -10,7 +10,7 @@ from slungcli.analysis.figures.axes import _params, mission_name
 from slungcli.analysis.figures.flight import _motors_figure, _wind_figure
 from slungcli.analysis.figures.loads import _attitude_figure, _thrust_tension_figure, _torque_figure
 from slungcli.analysis.figures.path import _path_figure
-from slungcli.analysis.figures.style import _png, _style, write_figure_set
+from slungcli.analysis.figures.style import _style, encoded, write_figure_set
 from slungcli.analysis.figures.summary import _summary_figure
 from slungcli.analysis.figures.swing import _decay_figure, _swing_figure
 from slungcli.analysis.figures.tracking import _error_figure
@@ -35,9 +35,9 @@ def figures_of(record: RunRecord) -> tuple[str, ...]:
 
 def render_plots(record: RunRecord, metrics: Mapping[str, Any], *,
                  params: AnalysisParams | None = None, verdict: str | None = None,
-                 prefix: str = "") -> dict[str, bytes]:
-    """The figures of one run as PNG bytes, {file name: bytes} in the order of figures_of (see
-    `write_plots`); nothing is written."""
+                 prefix: str = "", formats: Sequence[str] = ("png",)) -> dict[str, bytes]:
+    """The figures of one run as bytes, {file name: bytes} in the order of figures_of, each in
+    every one of `formats` (png, pdf, svg; see `write_plots`); nothing is written."""
     if record.n_samples == 0:
         raise ValueError("the run has no samples to plot")
     p = _params(record, params)
@@ -55,12 +55,15 @@ def render_plots(record: RunRecord, metrics: Mapping[str, Any], *,
             "motors": lambda: _motors_figure(record, metrics, name),
             "wind": lambda: _wind_figure(record, metrics, name),
         }
-        return {f"{prefix}{key}.png": _png(makers[key]()) for key in figures_of(record)}
+        out: dict[str, bytes] = {}
+        for key in figures_of(record):
+            out.update(encoded(f"{prefix}{key}", makers[key](), formats))
+        return out
 
 
 def write_plots(record: RunRecord, metrics: Mapping[str, Any], out_dir: str | Path, *,
                 params: AnalysisParams | None = None, verdict: str | None = None,
-                prefix: str = "") -> list[Path]:
+                prefix: str = "", formats: Sequence[str] = ("png",)) -> list[Path]:
     """Write the figures of one run as PNG files in out_dir (created if needed), all or none
     (`write_figure_set`), and return their paths, in the order of FIGURES: summary (the four
     most telling panels, `verdict` in the title, e.g. report.verdict_line(...)), swing (r1, r2,

@@ -15,7 +15,7 @@ and names them once, in the top panel.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
@@ -37,7 +37,11 @@ _STYLE = {
     "figure.titlesize": 12,
     "figure.titleweight": "bold",
     "savefig.dpi": DPI,
+    # no offset or scale labels: an axis reading "1e-5 - 9.9999e-1" hides the values it shows
+    "axes.formatter.useoffset": False,
+    "svg.hashsalt": "slung",  # the same SVG element ids every time: runs are deterministic
 }
+FORMATS = ("png", "pdf", "svg")  # what --format accepts; png is the default
 _AXIS_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 _PHASE_COLORS = ("#dbe9f6", "#fde6cf", "#dff2dc", "#f3dcec", "#e9e3f5", "#f6f1d3")
 _HOVER_COLOR = "#ececec"
@@ -99,11 +103,45 @@ def _legend(ax: Any, **kwargs: Any) -> Any:
 def _png(fig: Any) -> bytes:
     """The figure as PNG bytes, in memory: nothing reaches the disk until every figure of the
     set is drawn (see `write_figure_set`)."""
+    return encode(fig, "png")
+
+
+# No creation date in PDF and SVG files: the same run gives the same bytes.
+_METADATA = {"png": {"Software": "slung"}, "pdf": {"Creator": "slung", "CreationDate": None},
+             "svg": {"Creator": "slung", "Date": None}}
+
+
+def encode(fig: Any, fmt: str) -> bytes:
+    """The figure as bytes of one of FORMATS (png, pdf, svg), in memory."""
     import io
 
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown figure format {fmt!r} (one of {', '.join(FORMATS)})")
     buffer = io.BytesIO()
-    fig.savefig(buffer, dpi=DPI, format="png", metadata={"Software": "slung"})
+    fig.savefig(buffer, dpi=DPI, format=fmt, metadata=_METADATA[fmt])
     return buffer.getvalue()
+
+
+def encoded(name: str, fig: Any, formats: Sequence[str] = ("png",)) -> dict[str, bytes]:
+    """{name.fmt: bytes} of the figure in each of formats (name without an extension)."""
+    return {f"{name}.{fmt}": encode(fig, fmt) for fmt in formats}
+
+
+def parse_formats(values: Sequence[str] | None) -> tuple[str, ...]:
+    """--format values (repeatable, each a comma list) as an ordered tuple of FORMATS, png when
+    none is given; ValueError naming a bad one."""
+    out: list[str] = []
+    for value in values or ():
+        for part in str(value).split(","):
+            fmt = part.strip().lower().lstrip(".")
+            if not fmt:
+                continue
+            if fmt not in FORMATS:
+                raise ValueError(f"--format: {part.strip()!r} is not one of "
+                                 f"{', '.join(FORMATS)}")
+            if fmt not in out:
+                out.append(fmt)
+    return tuple(out) or ("png",)
 
 
 def write_figure_set(figures: Mapping[str, bytes], out_dir: str | Path) -> list[Path]:
