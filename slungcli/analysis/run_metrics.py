@@ -123,12 +123,13 @@ def analyze_record(record: RunRecord, params: AnalysisParams | None = None) -> R
             f"from t = {format_number(growth.window_start_s)} s to the end (3 needed)")
     decay = swing_decay(record, p.swing_noise_floor, p.gravity_mps2)
     out["swing.decay_peak_count"] = decay.peak_count
-    out["swing.log_decrement"] = decay.log_decrement
-    out["swing.damping_ratio"] = decay.damping_ratio
-    out["swing.decay_rate_1ps"] = decay.decay_rate_1ps
-    if n and decay.log_decrement is None:
-        why = (f"{decay.peak_count} decaying swing peaks above the noise floor "
-               f"{p.swing_noise_floor:g} (3 needed)")
+    free = not decay.not_free  # a driven or noise-level swing has no damping ratio to report
+    out["swing.log_decrement"] = decay.log_decrement if free else None
+    out["swing.damping_ratio"] = decay.damping_ratio if free else None
+    out["swing.decay_rate_1ps"] = decay.decay_rate_1ps if free else None
+    if n and (decay.log_decrement is None or not free):
+        why = decay.not_free or (f"{decay.peak_count} decaying swing peaks above the noise "
+                                 f"floor {p.swing_noise_floor:g} (3 needed)")
         for name in ("swing.log_decrement", "swing.damping_ratio", "swing.decay_rate_1ps"):
             reasons[name] = why
     wp = pendulum_frequency_radps(p.gravity_mps2, record.cable_length_m)

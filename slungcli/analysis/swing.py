@@ -77,6 +77,10 @@ class SwingDecay:
     peak_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
     envelope_log_intercept: float | None = None
     window_s: float = 0.0
+    # why the fit is not a free decay (the swing is driven by a varying wind, or sustained at the
+    # noise level); "" when it is one. The fitted values above are kept for the figure, but the
+    # metrics report n/a with this reason (`decay_reason`).
+    not_free: str = ""
 
     @property
     def peak_count(self) -> int:
@@ -163,6 +167,102 @@ def _component_decay(t: np.ndarray, x: np.ndarray, floor: float, name: str,
                       intercept - math.log(scale), window_s)
 
 
+# A free decay needs no forcing while it is measured: a wind that varies by more than this (rms
+# of its deviation from its mean, m/s) over the fitted peaks drives the swing (turbulence), and
+# the peaks' decay is then the balance of forcing and damping, not the damping. A steady wind, or
+# a gust that is over before the first fitted peak, does not count.
+DRIVEN_WIND_RMS_MPS = 0.05
+# A free decay keeps decaying: if, after the fitted peaks and in the same phase, the swing comes
+# back to this fraction of the first fitted peak, it is sustained (by sensor noise through the
+# loop, or turbulence) and the fitted "decay" is a lull of a random swing, below the noise.
+SUSTAINED_FRACTION = 0.5
+
+
+def _wind_rms_mps(record: RunRecord, t0: float, t1: float) -> tuple[float, str]:
+    """Largest rms deviation of the wind from its mean over [t0, t1], at the load or the
+    quadrotor (0 when the run has no wind), and where."""
+    sel = (record.time_s >= t0) & (record.time_s <= t1)
+    best, where = 0.0, ""
+    for values, name in ((record.wind_at_load_mps, "load"), (record.wind_at_quad_mps,
+                                                             "quadrotor")):
+        if values.shape[0] != record.n_samples or int(sel.sum()) < 2:
+            continue
+        w = values[sel]
+        rms = float(np.sqrt(np.mean(np.sum((w - w.mean(axis=0)) ** 2, axis=1))))
+        if rms > best:
+            best, where = rms, name
+    return best, where
+
+
+def _later_peak(record: RunRecord, decay: SwingDecay, floor: float) -> tuple[float, float]:
+    """The largest amplitude (chord, halved, the units of SwingDecay.amplitudes before scaling)
+    of the swing component's peaks after the fitted ones and in the same phase, and its time;
+    (0, nan) if none."""
+    t_last = float(decay.peak_times_s[-1])
+    t_end = float(record.time_s[-1])
+    for span in phase_spans(record):
+        if span.t_start_s <= t_last <= span.t_end_s:
+            t_end = span.t_end_s
+    j = 0 if decay.component == "r1" else 1
+    td, xd = detrended(record.time_s, record.cable_direction[:, j], decay.window_s)
+    et, ev = extrema(td, xd, 2.0 * floor)
+    if ev.shape[0] < 3:
+        return 0.0, math.nan
+    raw = np.abs(ev[1:-1] - 0.5 * (ev[:-2] + ev[2:])) / 2.0
+    rt = et[1:-1]
+    sel = (rt > t_last + 1e-9) & (rt <= t_end)
+    if not sel.any():
+        return 0.0, math.nan
+    k = int(np.argmax(np.where(sel, raw, -1.0)))
+    return float(raw[k]), float(rt[k])
+
+
+def cable_direction_noise_rad(record: RunRecord) -> float:
+    """The standard deviation of the cable direction sensor's noise the stored mission gives
+    (sensors.cable_direction_noise_rad), rad; 0 without one."""
+    import json
+
+    try:
+        data = json.loads(record.mission_json) if record.mission_json.strip() else {}
+    except ValueError:
+        return 0.0
+    sensors = data.get("sensors") if isinstance(data, dict) else None
+    value = sensors.get("cable_direction_noise_rad") if isinstance(sensors, dict) else None
+    return float(value) if isinstance(value, int | float) and math.isfinite(value) else 0.0
+
+
+def free_decay_reason(record: RunRecord, decay: SwingDecay, noise_floor: float = 1e-3) -> str:
+    """Why the fitted peaks are not a free decay, or "" if they are one: the wind varies over
+    them (DRIVEN_WIND_RMS_MPS: the swing is driven); the largest is smaller than the cable
+    direction sensor's noise (the loop feeds back mostly noise: the swing is the noise's); or
+    the swing comes back after them in the same phase to SUSTAINED_FRACTION of the first fitted
+    peak (sustained at the noise level)."""
+    if decay.damping_ratio is None or decay.peak_count < 3:
+        return ""
+    t0, t1 = float(decay.peak_times_s[0]), float(decay.peak_times_s[-1])
+    rms, where = _wind_rms_mps(record, t0, t1)
+    if rms > DRIVEN_WIND_RMS_MPS:
+        return (f"driven, not a free decay: the wind at the {where} varies by {rms:.3g} m/s rms "
+                f"over the fitted peaks ({t0:.4g} .. {t1:.4g} s; more than "
+                f"{DRIVEN_WIND_RMS_MPS:g}): turbulence drives the swing")
+    noise = cable_direction_noise_rad(record)
+    top = float(np.max(decay.amplitudes))
+    if top < noise:
+        return (f"below the noise: the fitted peaks ({top:.3g} of {decay.component} at most) "
+                f"are smaller than the cable direction sensor's noise ({noise:g} rad): the swing "
+                "is the loop's response to the noise, not a free decay")
+    scale = 1.0 + math.cosh((decay.log_decrement or 0.0) / 2.0)
+    first = float(decay.amplitudes[0]) * scale / 2.0  # chord units, as _later_peak
+    later, at = _later_peak(record, decay, noise_floor)
+    if first > 0 and later >= SUSTAINED_FRACTION * first:
+        drop = 1.0 - float(decay.amplitudes[-1] / decay.amplitudes[0])
+        return (f"below the noise: the fitted peaks fall by {100 * drop:.3g} % and the swing "
+                f"comes back to {100 * later / first:.3g} % of the first one at {at:.4g} s, in "
+                "the same phase: a sustained (noise- or turbulence-driven) swing, not a free "
+                "decay")
+    return ""
+
+
 def swing_decay(record: RunRecord, noise_floor: float = 1e-3, gravity_mps2: float = 9.81
                 ) -> SwingDecay:
     """Envelope decay of the swing from the planar components r1, r2 of the cable direction.
@@ -174,7 +274,8 @@ def swing_decay(record: RunRecord, noise_floor: float = 1e-3, gravity_mps2: floa
     weighted by the amplitude) and of peak time against peak index (half period pi / omega_d).
     The logarithmic decrement per cycle is delta = 2 pi sigma / omega_d and the damping ratio
     delta / sqrt(4 pi^2 + delta^2). The component whose decaying part starts higher is
-    reported."""
+    reported. When the fitted peaks are not a free decay (`free_decay_reason`: a varying wind
+    over them, or a swing sustained at the noise level), `not_free` says why."""
     t = record.time_s
     best = SwingDecay("")
     window = 2.0 * math.pi / pendulum_frequency_radps(gravity_mps2, record.cable_length_m)
@@ -184,6 +285,11 @@ def swing_decay(record: RunRecord, noise_floor: float = 1e-3, gravity_mps2: floa
             continue
         if best.peak_count == 0 or d.amplitudes[0] > best.amplitudes[0]:
             best = d
+    reason = free_decay_reason(record, best, noise_floor)
+    if reason:
+        import dataclasses
+
+        best = dataclasses.replace(best, not_free=reason)
     return best
 
 

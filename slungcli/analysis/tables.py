@@ -99,9 +99,11 @@ def window_text(window: Mapping[str, Any] | None) -> str:
 
 def render_report(metrics: Mapping[str, MetricValue], verdict: Verdict,
                   metadata: Mapping[str, str] | None = None,
-                  window: Mapping[str, Any] | None = None) -> Any:
+                  window: Mapping[str, Any] | None = None,
+                  notes: Mapping[str, str] | None = None) -> Any:
     """The table titled with the mission name (and the analysis window, if restricted), then
-    the verdict line (a rich Group)."""
+    one line per reason in `notes` (metric name -> why it is n/a; metrics with the same reason
+    share a line), then the verdict line (a rich Group)."""
     from rich.console import Group
     from rich.markup import escape
     from rich.text import Text
@@ -112,7 +114,12 @@ def render_report(metrics: Mapping[str, MetricValue], verdict: Verdict,
     if window_text(window):
         title += f" ({window_text(window)})"
     line = Text(verdict_line(verdict), style="bold green" if verdict.passed else "bold red")
-    return Group(metrics_table(metrics, verdict, title), line)
+    grouped: dict[str, list[str]] = {}
+    for name, why in (notes or {}).items():
+        grouped.setdefault(why, []).append(name)
+    lines = [Text(f"{', '.join(names)} n/a: {why}", style="yellow")
+             for why, names in grouped.items()]
+    return Group(metrics_table(metrics, verdict, title), *lines, line)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -14,6 +14,8 @@ import typer
 from slungcli.cli.common import EXIT_FAILED, app, check_folder, console, fail, stderr, write_atomic
 from slungcli.cli.figformat import FormatOpt, figure_formats
 
+DECAY_METRICS = ("swing.damping_ratio", "swing.log_decrement", "swing.decay_rate_1ps")
+
 # ---------------------------------------------------------------------------------------------
 # slung analyze
 
@@ -161,6 +163,7 @@ def analyze(
                  "tracking_tolerance_m": tolerance}
     labels = _labels(runs)
     results = []
+    results_reasons = []
     from slungcli.api.analyses import evaluate_record
 
     for path, record in zip(runs, records, strict=True):
@@ -171,10 +174,16 @@ def analyze(
             fail(str(exc))
         results.append((path, record, done.params, done.metrics, done.criteria,
                         done.evaluation))
+        results_reasons.append(done.reasons)
     out = console(to_stderr=json_out == "-")
     if len(results) == 1:
         path, record, _params, metrics, _criteria, verdict = results[0]
-        out.print(render_report(metrics, verdict, record.metadata, window=window))
+        # the swing-decay metrics are n/a for a driven or noise-level swing: say why under
+        # the table, not only in the figure (the count of peaks alone would not say it)
+        reasons = results_reasons[0]
+        notes = {name: reasons[name] for name in DECAY_METRICS if name in reasons
+                 and metrics.get(name) is None and metrics.get("swing.decay_peak_count")}
+        out.print(render_report(metrics, verdict, record.metadata, window=window, notes=notes))
     else:
         metrics_list = [r[3] for r in results]
         verdicts = [r[5] for r in results]

@@ -1,4 +1,5 @@
-"""The path figure: the load's path against the reference, seen from above and from the side."""
+"""The path figure: the load's path against the reference, in 3D to scale, or against time when
+it is too narrow for a 3D view (a hover, a vertical mission)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from slungcli.analysis.figures.axes import _is_path, decimation_indices
-from slungcli.analysis.figures.style import _PHASE_WAYPOINT_NAME, _figure
+from slungcli.analysis.figures.axes import _finish_time_axes, _is_path, _plot, decimation_indices
+from slungcli.analysis.figures.style import _PHASE_WAYPOINT_NAME, _figure, _legend, _stacked
 from slungcli.log.record import RunRecord
 
 
@@ -27,7 +28,56 @@ def _points_label(record: RunRecord) -> str:
     return "hover point"
 
 
+SIDE_VIEW_BELOW_M = 1.0  # a path narrower than this horizontally is drawn against time
+
+
+def horizontal_span_m(record: RunRecord) -> float:
+    """The larger of the x and y extents of everything the path figure draws (load, quadrotor,
+    reference, waypoints), m."""
+    parts = [record.load_position_m, record.quad_position_m, _reference_line(record)]
+    if record.waypoints_m.shape[0]:
+        parts.append(record.waypoints_m)
+    allp = np.vstack([p for p in parts if p.shape[0]])
+    return float(np.max(allp[:, :2].max(axis=0) - allp[:, :2].min(axis=0)))
+
+
 def _path_figure(record: RunRecord, name: str) -> Any:
+    """The 3D path, axes to scale; a hover or vertical mission (narrower than
+    SIDE_VIEW_BELOW_M horizontally) is a sliver in 3D with overlapping ticks, so it is drawn
+    against time instead (`_time_view`)."""
+    span = horizontal_span_m(record)
+    if span < SIDE_VIEW_BELOW_M:
+        return _time_view(record, name, span)
+    return _path_3d(record, name)
+
+
+def _time_view(record: RunRecord, name: str, span_m: float) -> Any:
+    """x, y and z of the load, the quadrotor and the reference against time, one panel each."""
+    t = record.time_s
+    pl, pq = record.load_position_m, record.quad_position_m
+    allz = np.concatenate([pl[:, 2], pq[:, 2]])
+    fig, axes = _stacked(3, 8.0, f"{name}: path of the load and the quadrotor against time")
+    fig.text(0.5, 1.0 - 0.42 / 8.0, f"the path spans {span_m:.3g} m horizontally and "
+             f"{float(allz.max() - allz.min()):.3g} m vertically: a 3D view would be a sliver",
+             ha="center", va="top", fontsize=9, color="0.3")
+    fig.subplots_adjust(top=1.0 - 0.95 / 8.0)
+    ref = record.reference_position_m
+    for j, (ax, axis) in enumerate(zip(axes, "xyz", strict=True)):
+        _plot(ax, t, pq[:, j], color="tab:orange", lw=0.9, alpha=0.8, label="quadrotor")
+        _plot(ax, t, pl[:, j], color="tab:blue", lw=1.4, label="load")
+        if ref.shape[0] == t.shape[0]:
+            _plot(ax, t, ref[:, j], color="k", ls="--", lw=1.0, label="load reference")
+        ax.plot([t[0]], [pl[0, j]], "o", color="tab:green", mec="k", ms=6, zorder=6,
+                label="load start")
+        ax.plot([t[-1]], [pl[-1, j]], "X", color="tab:red", mec="k", ms=8, zorder=7,
+                label="load end")
+        ax.set_ylabel(f"{axis} [m]")
+        _legend(ax)
+    _finish_time_axes(axes, record)
+    return fig
+
+
+def _path_3d(record: RunRecord, name: str) -> Any:
     fig = _figure(7.5, 9.0)
     # computed_zorder off: the artists' own zorder decides, so the start and end markers are
     # drawn over the lines and the waypoint diamonds (mplot3d otherwise sorts by depth)

@@ -77,6 +77,15 @@ def _decay_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPara
     _margins(fig, hspace=0.45)
     decay = swing_decay(record, p.swing_noise_floor, p.gravity_mps2)
     fitted = decay.peak_count > 0
+    if decay.not_free:  # the metrics say n/a: so does the figure, with the reason
+        import textwrap
+
+        fig.suptitle(f"{name}: swing decay n/a ({decay.not_free.split(':')[0]}); the envelope "
+                     "fit is drawn for reference only", y=1.0 - 0.12 / 9.0, va="top")
+        fig.text(0.5, 1.0 - 0.36 / 9.0, "\n".join(textwrap.wrap(
+            f"damping ratio n/a: {decay.not_free}", 150)), ha="center", va="top", fontsize=8.5,
+            color="tab:red")
+        _margins(fig, hspace=0.45, top_in=1.05)  # room for the reason above the phase names
     ax = axes[0]
     _plot(ax, t, record.swing_angle_deg, color="tab:purple", label="swing angle")
     if fitted:
@@ -124,8 +133,11 @@ def _decay_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPara
     if have_fit:
         te = np.linspace(w0, w1, 200)
         env = np.exp(decay.envelope_log_intercept - decay.decay_rate_1ps * te)
-        ax.plot(te, env, "--", color="tab:red", lw=1.2, label="fitted envelope")
-        ax.plot(te, -env, "--", color="tab:red", lw=1.2)
+        fit_color = "0.55" if decay.not_free else "tab:red"
+        ax.plot(te, env, "--", color=fit_color, lw=1.2,
+                label="fitted envelope\n(not a free decay:\nn/a)" if decay.not_free
+                else "fitted envelope")
+        ax.plot(te, -env, "--", color=fit_color, lw=1.2)
     ax.axhline(0.0, color="0.5", lw=0.7)
     ax.set_xlim(w0, w1)
     ax.set_ylabel(f"{comp} about local mean [-]")
@@ -138,8 +150,10 @@ def _decay_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPara
     if have_fit:
         te = np.linspace(w0, w1, 50)
         a0 = math.exp(decay.envelope_log_intercept - decay.decay_rate_1ps * t0)
-        ax.plot(te, a0 * np.exp(-decay.decay_rate_1ps * (te - t0)), "--", color="tab:red",
-                lw=1.2, label=f"fit A0 exp(-sigma (t - t0))\nA0 = {a0:.3g}\nsigma = "
+        ax.plot(te, a0 * np.exp(-decay.decay_rate_1ps * (te - t0)), "--",
+                color="0.55" if decay.not_free else "tab:red", lw=1.2,
+                label=("n/a, for reference:\n" if decay.not_free else "")
+                + f"fit A0 exp(-sigma (t - t0))\nA0 = {a0:.3g}\nsigma = "
                 f"{decay.decay_rate_1ps:.3g} 1/s\nt0 = {t0:.4g} s (first peak)")
     _log_y(ax)
     ax.set_xlim(w0, w1)
