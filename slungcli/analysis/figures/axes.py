@@ -158,7 +158,7 @@ def _metric(metrics: Mapping[str, Any], name: str) -> float | None:
     return float(value) if isinstance(value, int | float) and math.isfinite(value) else None
 
 
-def _span_shade(ax: Any, intervals: Sequence[tuple[float, float]], color: str, label: str,
+def _span_shade(ax: Any, intervals: Sequence[tuple[float, float]], color: str, label: str | None,
                 t_total: float) -> None:
     """Shade intervals; each at least 0.4 % of the time axis wide, so a 0.1 s slack in a 240 s
     run still shows."""
@@ -201,10 +201,37 @@ def _floored(y: np.ndarray, floor: float = LOG_FLOOR) -> tuple[np.ndarray, bool]
     return np.maximum(y, floor), bool(np.any(y < floor))
 
 
-def _floor_line(ax: Any, unit: str, floor: float = LOG_FLOOR) -> None:
+def data_floor(y: np.ndarray, floor: float = LOG_FLOOR) -> float:
+    """A log axis's floor fitted to the data: the decade below the 1st percentile of the
+    positive values (never below `floor`), so that the axis does not spend decades on a floor
+    the data never reach (a run whose error starts at exactly 0)."""
+    y = np.asarray(y, dtype=float)
+    positive = y[np.isfinite(y) & (y > 0.0)]
+    if positive.size == 0:
+        return floor
+    low = float(np.percentile(positive, 1.0))
+    return max(floor, 10.0 ** math.floor(math.log10(low)))
+
+
+def headroom(ax: Any, top: float, fraction: float = 0.33) -> None:
+    """Raise the y limit so that the data (up to `top`) fill the lower 1 - fraction of the
+    panel, and the legend, in the upper band, covers none of them; on a log axis in decades."""
+    lo, _ = ax.get_ylim()
+    if ax.get_yscale() == "log":
+        lo = max(lo, 1e-300)
+        top = max(top, lo * 10.0)
+        span = math.log10(top) - math.log10(lo)
+        ax.set_ylim(lo, 10.0 ** (math.log10(lo) + span / (1.0 - fraction)))
+    else:
+        top = max(top, lo + 1e-12)
+        ax.set_ylim(lo, lo + (top - lo) / (1.0 - fraction))
+
+
+def _floor_line(ax: Any, unit: str, floor: float = LOG_FLOOR, short: bool = False) -> None:
     """Say where a log axis floors its values, so that an exact zero is not read as 1 um."""
     ax.axhline(floor, color="0.45", ls=":", lw=1.0,
-               label=f"floor {floor:g} {unit}:\nsmaller values\n(and zeros) drawn here")
+               label=f"below {floor:g} {unit}\n(and 0) drawn at it" if short else
+               f"floor {floor:g} {unit}:\nsmaller values\n(and zeros) drawn here")
     lo, hi = ax.get_ylim()
     ax.set_ylim(min(lo, floor / 2.0), hi)
 

@@ -96,10 +96,10 @@ def _wind_figure(record: RunRecord, metrics: Mapping[str, Any], name: str) -> An
     return fig
 
 
-def _slack_shade(ax: Any, record: RunRecord) -> bool:
+def _slack_shade(ax: Any, record: RunRecord, label: str | None = "slack (hybrid cable)"
+                 ) -> bool:
     """Shade the hybrid cable's slack intervals; False when the run has none of its data."""
     if record.cable_taut.shape[0] != record.n_samples or record.n_samples == 0:
         return False
-    _span_shade(ax, slack_intervals_s(record), _SLACK_COLOR, "slack (hybrid cable)",
-                _t_total(record))
+    _span_shade(ax, slack_intervals_s(record), _SLACK_COLOR, label, _t_total(record))
     return True

@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from slungcli.analysis.figures.axes import (
     _clip_y,
     _divergence_line,
@@ -19,9 +21,11 @@ from slungcli.analysis.figures.axes import (
     _span_shade,
     _t_total,
     _threshold_band,
+    data_floor,
     decimation_indices,
     divergence_time_s,
 )
+from slungcli.analysis.figures.flight import _slack_shade
 from slungcli.analysis.figures.path import _points_label, _reference_line
 from slungcli.analysis.figures.style import _SLACK_COLOR, _figure, _margins
 from slungcli.analysis.figures.tracking import _arrival_lines
@@ -34,9 +38,9 @@ from slungcli.log.record import RunRecord
 def _summary_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisParams, name: str,
                     verdict: str | None) -> Any:
     t = record.time_s
-    fig = _figure(8.0, 12.0)
+    fig = _figure(8.6, 12.0)
     grid = fig.subplots(2, 2)
-    _margins(fig, left_in=0.8, right_in=0.3, top_in=0.85, bottom_in=0.95, hspace=0.35,
+    _margins(fig, left_in=0.8, right_in=0.3, top_in=1.15, bottom_in=0.95, hspace=0.6,
              wspace=0.22)
     head = f"{name}: {verdict}" if verdict else f"{name}: summary"
     color = "tab:red" if verdict and verdict.upper().startswith("FAIL") else (
@@ -62,26 +66,29 @@ def _summary_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPa
     peak = _metric(metrics, "swing.peak_deg")
     ax.set_title("swing" + (f" (peak {peak:.3g} deg)" if peak is not None else ""), loc="left",
                  y=1.0)
-    ax.legend(loc="upper right")
     # error magnitude
     ax = grid[0, 1]
-    norm, floored = _floored(position_error_norm_m(record))
+    error = position_error_norm_m(record)
+    floor = data_floor(error)  # the axis fitted to the data, not to a fixed 1e-6 m
+    norm, floored = _floored(error, floor)
     _plot(ax, t, norm, color="k", label="|e|")
-    ax.axhline(p.tracking_tolerance_m, color="tab:green", ls="--", lw=1.2,
-               label=f"tolerance {p.tracking_tolerance_m:g} m")
+    tol = p.tracking_tolerance_m
+    ax.axhline(tol, color="tab:green", ls="--", lw=1.2, label=f"tolerance {tol:g} m")
     _arrival_lines(ax, metrics)
     _log_y(ax)
+    top = 1.3 * max(float(norm.max()), tol)
+    ax.set_ylim(floor / 2.0 if floored else max(float(norm.min()) / 2.0, floor / 2.0), top)
     if floored:
-        _floor_line(ax, "m")
+        _floor_line(ax, "m", floor, short=True)
     ax.set_ylabel("|load position error| [m] (log scale)")
     final = _metric(metrics, "tracking.final_m")
     ax.set_title("tracking" + (f" (final {final:.3g} m)" if final is not None else ""),
                  loc="left", y=1.0)
-    ax.legend(loc="upper right")
     # tension
     ax = grid[1, 0]
-    _span_shade(ax, intervals_below(t, record.tension_n, 0.0), _SLACK_COLOR, "slack",
-                _t_total(record))
+    if not _slack_shade(ax, record, "slack"):  # the hybrid cable's own intervals, if any
+        _span_shade(ax, intervals_below(t, record.tension_n, 0.0), _SLACK_COLOR, "slack",
+                    _t_total(record))
     band = _extreme_band(ax, record, "tension_min_n", "tension_max_n", color="tab:orange",
                          label="every step", zorder=2)
     _plot(ax, t, record.tension_n, color="tab:brown", label="tension", zorder=3)
@@ -90,17 +97,20 @@ def _summary_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPa
         ax.axhline(static, color="0.3", ls="--", lw=1.0, label="m_l g")
     ax.axhline(0.0, color="tab:red", lw=0.9)
     _clip_y(ax, t, [record.tension_n, *band], "N", keep=[0.0] + ([static] if static else []))
+    _snap_marks(ax, record)
     ax.set_ylabel("cable tension [N]")
     slack = _metric(metrics, "tension.slack_time_s")
     ax.set_title("cable tension" + (f" (slack {slack:.3g} s)" if slack else ""), loc="left",
                  y=1.0)
-    ax.legend(loc="upper right", ncols=3)
     for a in (grid[0, 0], grid[0, 1], grid[1, 0]):
         _divergence_line(a, record)
         a.set_xlim(float(t[0]), t_end)
         a.set_xlabel("time [s]")
         _shade_phases([a], record, label=False)
-        a.legend(loc="upper right", ncols=3 if a is grid[1, 0] else 1)
+        # above the panel, right of its title: a legend inside would cover the data (the
+        # error spans the whole log axis, the swing and tension the whole time axis)
+        a.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.2, ncols=3,
+                 fontsize=7.5, handlelength=1.5, columnspacing=1.0)
     _phase_legend(fig, record)
     # top view
     ax = grid[1, 1]
@@ -120,6 +130,20 @@ def _summary_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPa
     ax.set_title("path seen from above", loc="left", y=1.0)
     ax.legend(loc="best")
     return fig
+
+
+def _snap_marks(ax: Any, record: RunRecord) -> None:
+    """Mark each snap of the hybrid cable (the taut-again impulse) at its sample, on the
+    tension curve, with the largest impulse in the legend."""
+    impulse = record.cable_snap_impulse_max_ns
+    if impulse.shape[0] != record.n_samples or not np.any(impulse > 0.0):
+        return
+    k = np.flatnonzero(impulse > 0.0)
+    top = float(impulse.max())
+    many = k.shape[0] > 1
+    ax.plot(record.time_s[k], record.tension_n[k], "v", color="tab:red", mec="k", ms=7,
+            zorder=8, label=(f"snaps ({k.shape[0]}),\nlargest {top:.3g} N s" if many
+                             else f"snap, impulse\n{top:.3g} N s"))
 
 
 def _phase_legend(fig: Any, record: RunRecord) -> None:

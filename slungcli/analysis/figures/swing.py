@@ -58,8 +58,25 @@ def _swing_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPara
                 label=f"peak {peak:.3g} deg\nat {peak_t:.3g} s")
     ax.set_ylabel("swing angle [deg]")
     _legend(ax)
+    _shade_slack(axes, record)
     _finish_time_axes(axes, record)
     return fig
+
+
+def _shade_slack(axes: Any, record: RunRecord) -> None:
+    """The slack intervals on every panel (a slack cable's direction is not a pendulum's),
+    named once, in the top legend: the hybrid cable's own, else where the tension is <= 0."""
+    from slungcli.analysis.figures.axes import _span_shade, _t_total
+    from slungcli.analysis.figures.flight import _slack_shade
+    from slungcli.analysis.figures.style import _SLACK_COLOR
+    from slungcli.analysis.signals import intervals_below
+
+    for k, ax in enumerate(axes):
+        label = "cable slack" if k == 0 else None
+        if not _slack_shade(ax, record, label):
+            _span_shade(ax, intervals_below(record.time_s, record.tension_n, 0.0), _SLACK_COLOR,
+                        label, _t_total(record))
+    _legend(axes[0])
 
 
 def _decay_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisParams,
