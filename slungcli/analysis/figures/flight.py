@@ -8,7 +8,14 @@ from typing import Any
 
 import numpy as np
 
-from slungcli.analysis.figures.axes import _finish_time_axes, _metric, _plot, _span_shade, _t_total
+from slungcli.analysis.figures.axes import (
+    _clip_y,
+    _finish_time_axes,
+    _metric,
+    _plot,
+    _span_shade,
+    _t_total,
+)
 from slungcli.analysis.figures.style import _AXIS_COLORS, _SLACK_COLOR, _legend, _stacked
 from slungcli.analysis.flight import rotor_speed_limits_radps
 from slungcli.log.record import RunRecord
@@ -43,7 +50,7 @@ def slack_intervals_s(record: RunRecord) -> list[tuple[float, float]]:
 
 def _motors_figure(record: RunRecord, metrics: Mapping[str, Any], name: str) -> Any:
     t = record.time_s
-    fig, axes = _stacked(2, 6.5, f"{name}: rotor speeds and their limits")
+    fig, axes = _stacked(3, 9.0, f"{name}: rotor speeds and their limits")
     ax = axes[0]
     saturated = [(float(t[a]), float(t[b])) for a, b in runs_of(record.motor_saturated)]
     _span_shade(ax, saturated, _SATURATED_COLOR, "command clipped", _t_total(record))
@@ -73,20 +80,40 @@ def _motors_figure(record: RunRecord, metrics: Mapping[str, Any], name: str) -> 
         ax.plot([], [], " ", label=f"clipped {total:.3g} s")
     ax.set_ylabel("speed command [rad/s]")
     _legend(ax)
+    # The four speeds differ by a fraction of a percent (they overlap above): their differences
+    # from the mean are what turn the vehicle (the torque), so they get their own scale.
+    ax = axes[2]
+    speed = record.motor_speed_radps
+    differential = speed - speed.mean(axis=1, keepdims=True)
+    for j in range(4):
+        _plot(ax, t, differential[:, j], color=_AXIS_COLORS[j], label=f"rotor {j + 1}", zorder=3)
+    ax.axhline(0.0, color="0.5", lw=0.7)
+    ax.plot([], [], " ", label="speed less the mean\nof the four: what\ncarries the torque")
+    _clip_y(ax, t, [differential], "rad/s", keep=[0.0])
+    ax.set_ylabel("differential speed [rad/s]")
+    _legend(ax)
     _finish_time_axes(axes, record)
     return fig
 
 
 def _wind_figure(record: RunRecord, metrics: Mapping[str, Any], name: str) -> Any:
     t = record.time_s
-    fig, axes = _stacked(2, 6.5, f"{name}: wind at the quadrotor and the load")
-    for ax, values, where in ((axes[0], record.wind_at_quad_mps, "quadrotor"),
-                              (axes[1], record.wind_at_load_mps, "load")):
+    same = record.wind_at_load_mps.shape == record.wind_at_quad_mps.shape and bool(
+        np.array_equal(record.wind_at_load_mps, record.wind_at_quad_mps))
+    if same:  # one air velocity for both bodies (a uniform wind): one panel, said so
+        fig, axes = _stacked(1, 4.2, f"{name}: wind (the same air velocity at the quadrotor "
+                             "and the load)")
+        panels = ((axes[0], record.wind_at_quad_mps, "quadrotor and the load"),)
+    else:
+        fig, axes = _stacked(2, 6.5, f"{name}: wind at the quadrotor and the load")
+        panels = ((axes[0], record.wind_at_quad_mps, "quadrotor"),
+                  (axes[1], record.wind_at_load_mps, "load"))
+    for ax, values, where in panels:
         for j, axis in enumerate("xyz"):
             _plot(ax, t, values[:, j], color=_AXIS_COLORS[j], label=f"w {axis}")
         _plot(ax, t, np.linalg.norm(values, axis=1), color="0.2", lw=1.2, label="|w|")
         ax.axhline(0.0, color="0.5", lw=0.7)
-        ax.set_ylabel(f"wind at the {where} [m/s]")
+        ax.set_ylabel("wind [m/s]" if same else f"wind at the {where} [m/s]")
         _legend(ax)
     top = _metric(metrics, "wind.max_speed_mps")
     if top is not None:

@@ -103,14 +103,27 @@ def _attitude_figure(record: RunRecord, metrics: Mapping[str, Any], name: str) -
 
 
 def _torque_figure(record: RunRecord, name: str) -> Any:
+    """The controller's torque command and, with rotors, the torque the rotors apply (their
+    speeds lag and clip the command), each labelled, one panel each on its own scale."""
     t = record.time_s
-    fig, axes = _stacked(1, 4.0, f"{name}: quadrotor torques (body frame)")
-    ax = axes[0]
-    for j, axis in enumerate("xyz"):
-        _plot(ax, t, record.torque_nm[:, j], color=_AXIS_COLORS[j], label=f"tau {axis}")
-    ax.axhline(0.0, color="0.5", lw=0.7)
-    _clip_y(ax, t, [record.torque_nm], "N m", keep=[0.0])
-    ax.set_ylabel("torque [N m]")
-    _legend(ax)
+    rotors = record.n_samples > 0 and record.rotor_torque_nm.shape[0] == record.n_samples
+    if not rotors:
+        fig, axes = _stacked(1, 4.0, f"{name}: quadrotor torques (body frame; no rotor model: "
+                             "applied = commanded)")
+        panels = ((axes[0], record.torque_nm, "commanded (= applied)"),)
+    else:
+        fig, axes = _stacked(2, 6.5, f"{name}: quadrotor torques (body frame), commanded and "
+                             "applied by the rotors")
+        panels = ((axes[0], record.torque_nm, "commanded"),
+                  (axes[1], record.rotor_torque_nm, "applied (rotors)"))
+    for ax, values, what in panels:
+        for j, axis in enumerate("xyz"):
+            _plot(ax, t, values[:, j], color=_AXIS_COLORS[j], label=f"tau {axis}, {what}")
+        ax.axhline(0.0, color="0.5", lw=0.7)
+        _clip_y(ax, t, [values], "N m", keep=[0.0])
+        ax.set_ylabel(f"{what} torque [N m]")
+        peak = float(np.max(np.linalg.norm(values, axis=1)))
+        ax.plot([], [], " ", label=f"largest |tau| of\nthe samples {peak:.3g} N m")
+        _legend(ax)
     _finish_time_axes(axes, record)
     return fig
