@@ -339,34 +339,30 @@ def test_plan_table_prints_solver_noise_as_zero(call_slung, missions_dir):
 
 
 def _figure_of(monkeypatch, mission_args):
-    """The matplotlib figure `plan --plot` draws (kept open instead of closed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """The matplotlib figure `plan --plot` draws (its PNG checked too)."""
+    from slungcli.analysis.figures.style import _style
     from slungcli.mission import load_mission_file, scenario_path
     from slungcli.planning import report as plan_report
     from slungcli.planning.summary import plan_mission
 
-    kept = []
-    monkeypatch.setattr(plt, "close", kept.append)
     m = load_mission_file(scenario_path(mission_args))
     data = plan_report.plan_figure_png(m, plan_mission(m))
     assert data[:8] == PNG_SIGNATURE
-    return kept[0]
+    with _style():
+        return plan_report.plan_figure(m, plan_mission(m))
 
 
 @pytest.mark.parametrize("scenario", [1, 2, 3])
 def test_plan_figure_panels_have_data_and_legends(monkeypatch, scenario):
     fig = _figure_of(monkeypatch, scenario)
-    ax3d = next(ax for ax in fig.axes if ax.name == "3d")
+    # a hover straight above the start spans under 1 m horizontally: a side view, not 3D
+    ax3d = next(ax for ax in fig.axes if ax.name == "3d" or ax.get_ylabel() == "z [m]")
     labels = [t.get_text() for t in ax3d.get_legend().get_texts()]
     if scenario == 1:
         assert "hover point" in labels and "waypoints" not in labels
     if scenario == 2:
         assert "waypoints" in labels
-    panels = [ax for ax in fig.axes if ax.name != "3d" and ax.get_ylabel() != "swing [deg]"]
+    panels = [ax for ax in fig.axes if ax is not ax3d and ax.get_ylabel() != "swing [deg]"]
     assert len(panels) >= 2
     for ax in panels:
         lo, hi = ax.get_xlim()
@@ -376,7 +372,55 @@ def test_plan_figure_panels_have_data_and_legends(monkeypatch, scenario):
     if scenario != 2:
         accel = next(ax for ax in panels if ax.get_ylabel().startswith("acceleration"))
         names = [t.get_text() for t in accel.get_legend().get_texts()]
-        assert names == ["|a|", "quasi-static swing"]
+        # the swing has its own panel (no twin axis); a hover's, zero throughout, is said
+        assert names in (["|a|"], ["|a|", "quasi-static swing:\n0 deg throughout"])
+        swing = [ax for ax in fig.axes if ax.get_ylabel() == "swing [deg]"]
+        assert len(swing) == (len(names) == 1)
         duration = _scenario_yaml(scenario)["sim"].get("duration_s")
         if scenario == 1:
             assert accel.get_xlim()[1] == pytest.approx(duration)
+
+
+@pytest.mark.parametrize("scenario", [2, 3])
+def test_plan_figure_to_scale_start_and_final_apart_no_twin(monkeypatch, scenario):
+    """Issue 17 C: the 3D axes to scale (box aspect = the data's extents), the start and the
+    final point drawn as different markers, no twin axis (each panel its own quantity)."""
+    fig = _figure_of(monkeypatch, scenario)
+    ax3d = next(ax for ax in fig.axes if ax.name == "3d")
+    spans = np.array([np.ptp(ax3d.get_xlim()), np.ptp(ax3d.get_ylim()), np.ptp(ax3d.get_zlim())])
+    aspect = np.asarray(ax3d.get_box_aspect(), dtype=float)
+    assert np.allclose(aspect / aspect.max(), spans / spans.max(), rtol=1e-6)
+    labels = [t.get_text() for t in ax3d.get_legend().get_texts()]
+    assert "start / final" not in labels
+    if scenario == 3:
+        assert "start" in labels and "final" in labels
+    # no twinx: no two axes share one position
+    boxes = [tuple(np.round(ax.get_position().bounds, 6)) for ax in fig.axes]
+    assert len(boxes) == len(set(boxes))
+    for swing in (ax for ax in fig.axes if ax.get_ylabel() == "swing [deg]"):
+        assert np.ptp(swing.lines[0].get_ydata()) > 0.0  # a swing panel drawn is not flat
+
+
+def test_plan_figure_of_a_vertical_path_is_a_side_view():
+    from slungcli.analysis.figures.style import _style
+    from slungcli.mission import load_mission_file
+    from slungcli.planning import report as plan_report
+    from slungcli.planning.summary import plan_mission
+
+    m = load_mission_file(Path(slungcli.__file__).parent / "missions" / "slack-snap.yaml")
+    with _style():
+        fig = plan_report.plan_figure(m, plan_mission(m))
+    assert not any(ax.name == "3d" for ax in fig.axes)
+    side = next(ax for ax in fig.axes if ax.get_ylabel() == "z [m]")
+    assert side.get_aspect() == 1.0
+
+
+def test_plan_plot_writes_each_format(call_slung, tmp_path):
+    out = tmp_path / "plan.png"
+    code, _, err = call_slung("plan", "--scenario", "1", "--plot", out, "--format", "pdf,svg")
+    assert code == 0, err
+    assert out.read_bytes()[:8] == PNG_SIGNATURE
+    assert (tmp_path / "plan.pdf").read_bytes()[:5] == b"%PDF-"
+    assert b"<svg" in (tmp_path / "plan.svg").read_bytes()[:400]
+    code, _, err = call_slung("plan", "--scenario", "1", "--plot", out, "--format", "jpg")
+    assert code == 2 and "--format" in err and "Traceback" not in err

@@ -23,6 +23,7 @@ from slungcli.cli.common import (
     stderr,
     write_atomic,
 )
+from slungcli.cli.figformat import FormatOpt, figure_formats
 
 MAX_SAMPLE_RATE_HZ = 10_000.0
 DEFAULT_PLAN_RATE_HZ = 100.0
@@ -52,7 +53,9 @@ def plan(
         help=f"Sample rate of --output, Hz [default: {DEFAULT_PLAN_RATE_HZ:g}].",
         show_default=False)] = None,
     plot: Annotated[Path | None, typer.Option(
-        help="Draw the 3D path and the time profiles to this PNG.", show_default=False)] = None,
+        help="Draw the 3D path and the time profiles to this file (.png, .pdf or .svg; "
+        "--format adds the others beside it).", show_default=False)] = None,
+    formats: FormatOpt = None,
 ) -> None:
     """Plan the load's reference: spline through the safety altitudes, timed (paper Sec. IV).
 
@@ -74,10 +77,16 @@ def plan(
                  "-o writes its waypoints, one row each")
     else:
         rate = DEFAULT_PLAN_RATE_HZ
+    plot_files: list[Path] = []
     if plot is not None:
-        if plot.suffix.lower() != ".png":
-            fail(f"{plot}: --plot must end in .png")
+        if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+            fail(f"{plot}: --plot must end in .png, .pdf or .svg")
         check_folder(plot)
+        # the file named, then any other --format beside it (same name, that suffix)
+        asked = figure_formats(formats) if formats else ()
+        suffixes = dict.fromkeys([plot.suffix.lower().lstrip("."), *asked])
+        plot_files = [plot if fmt == plot.suffix.lower().lstrip(".") else plot.with_suffix(
+            f".{fmt}") for fmt in suffixes]
     from slungcli.planning import report as plan_report
     from slungcli.planning.summary import plan_mission
 
@@ -87,8 +96,10 @@ def plan(
     if output is not None:
         files.append((output, plan_report.trajectory_file(m, summary, rate,
                                                           output.suffix.lower())))
-    if plot is not None:
-        files.append((plot, plan_report.plan_figure_png(m, summary)))
+    if plot_files:
+        rendered = plan_report.plan_figure_files(
+            m, summary, tuple(f.suffix.lower().lstrip(".") for f in plot_files))
+        files.extend((f, rendered[f.suffix.lower().lstrip(".")]) for f in plot_files)
     flush_warnings()  # every input checked: the mission's warnings before the result
     if as_json:
         doc = {"mission": m.name, **summary.to_json()}

@@ -141,58 +141,157 @@ def trajectory_file(mission: Mission, summary: PlanSummary, rate_hz: float, suff
 
 
 def plan_figure_png(mission: Mission, summary: PlanSummary) -> bytes:
-    """3D path with the safety points, and position, speed and acceleration against time.
+    """The plan figure (`plan_figure`) as PNG bytes."""
+    return plan_figure_files(mission, summary, ("png",))["png"]
+
+
+def plan_figure_files(mission: Mission, summary: PlanSummary, formats: tuple[str, ...]
+                      ) -> dict[str, bytes]:
+    """The plan figure in each of formats (png, pdf, svg): {format: bytes}."""
+    from slungcli.analysis.figures.style import _style, encode
+
+    with _style():
+        fig = plan_figure(mission, summary)
+        return {fmt: encode(fig, fmt) for fmt in formats}
+
+
+def plan_figure(mission: Mission, summary: PlanSummary):
+    """3D path with the safety points, axes to scale, the start and the final point told
+    apart; and position, speed, acceleration and the quasi-static swing against time.
 
     A hover point is drawn held over the sim's duration. A waypoints mission has no time base
     (the reference steps to the next waypoint when the load arrives): its panels show each
-    leg's target and length against the leg number instead of empty time axes.
+    leg's target and length against the leg number instead of empty time axes. Call inside
+    the figures' style (`analysis.figures.style._style`).
     """
-    import matplotlib
+    from slungcli.analysis.figures.style import _figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(12, 7), dpi=100)
+    fig = _figure(7.0, 12.0)
     fig.suptitle(safe_text(
         f"{mission.name}: planned load reference ({summary.kind}"
         + (f", {summary.trajectory.spline.kind}, {summary.trajectory.profile}"
-           if summary.trajectory is not None else "") + ")"))
-    ax3 = fig.add_axes((0.0, 0.04, 0.5, 0.86), projection="3d")
+           if summary.trajectory is not None else "") + ")"), y=0.985, va="top")
     start = np.asarray(mission.initial_state.load_position_m, dtype=float)
+    if _horizontal_span_m(mission, summary, start) < SIDE_VIEW_BELOW_M:
+        # a 3D view of a vertical path or a hover is a sliver with overlapping ticks
+        ax3 = _SideView(fig.add_axes((0.07, 0.1, 0.4, 0.78)))
+    else:
+        ax3 = fig.add_axes((0.0, 0.04, 0.5, 0.86), projection="3d", computed_zorder=False)
+    drawn = [start[None, :]]
     if summary.trajectory is not None:
         p = _samples(mission, summary, 50.0)[:, 1:4]
-        ax3.plot(p[:, 0], p[:, 1], p[:, 2], color="C0", label="reference path")
-        ends = np.vstack([summary.trajectory.start_m, summary.trajectory.final_m])
-        ax3.scatter(*ends.T, color="k", s=30, label="start / final")
+        drawn.append(p)
+        ax3.plot(p[:, 0], p[:, 1], p[:, 2], color="C0", label="reference path", zorder=2)
         sp = summary.trajectory.safety_points_m
-        ax3.scatter(*sp.T, color="C3", marker="^", s=50, label="safety points")
+        drawn.append(sp)
+        ax3.scatter(*sp.T, color="C4", marker="^", s=50, label="safety points",
+                    depthshade=False, zorder=3)
+        begin, final = summary.trajectory.start_m, summary.trajectory.final_m
+        ax3.scatter(*begin, color="tab:green", edgecolors="k", s=45, marker="o", label="start",
+                    depthshade=False, zorder=5)
+        ax3.scatter(*final, color="tab:red", edgecolors="k", s=70, marker="X", label="final",
+                    depthshade=False, zorder=6)
     else:
         chain = np.vstack([start, summary.points_m])
+        drawn.append(chain)
         hover = summary.kind == "hover"
-        ax3.plot(*chain.T, color="C0", ls="--",
+        ax3.plot(*chain.T, color="C0", ls="--", zorder=2,
                  label="initial position to hover point" if hover else "legs (step reference)")
-        ax3.scatter(*summary.points_m.T, color="C3", marker="^", s=50,
-                    label="hover point" if hover else "waypoints")
-        ax3.scatter(*start, color="k", s=30, label="initial load position")
-    ax3.set_xlabel("x [m]")
-    ax3.set_ylabel("y [m]")
-    ax3.set_zlabel("z [m]")
+        if len(summary.points_m) > 1:
+            ax3.scatter(*summary.points_m[:-1].T, color="C4", marker="^", s=50,
+                        label="waypoints", depthshade=False, zorder=3)
+        ax3.scatter(*summary.points_m[-1], color="tab:red", edgecolors="k", marker="X", s=70,
+                    label="hover point" if hover else "final waypoint", depthshade=False,
+                    zorder=6)
+        ax3.scatter(*start, color="tab:green", edgecolors="k", s=45, label="initial load position",
+                    depthshade=False, zorder=5)
+    if isinstance(ax3, _SideView):
+        ax3.finish()
+    else:
+        _to_scale(ax3, np.vstack(drawn))
+        ax3.set_xlabel("x [m]")
+        ax3.set_ylabel("y [m]")
+        ax3.set_zlabel("z [m]")
     ax3.legend(loc="upper left", fontsize=8)
     if summary.kind == "waypoints":
         _waypoint_panels(fig, mission, summary, start)
     else:
         _time_panels(fig, mission, summary)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png")
-    plt.close(fig)
-    return buffer.getvalue()
+    return fig
+
+
+SIDE_VIEW_BELOW_M = 1.0  # as the run's path_3d: narrower paths are drawn from the side
+
+
+def _horizontal_span_m(mission: Mission, summary: PlanSummary, start: np.ndarray) -> float:
+    pts = [start[None, :], np.asarray(summary.points_m, dtype=float).reshape(-1, 3)]
+    if summary.trajectory is not None:
+        pts.append(_samples(mission, summary, 50.0)[:, 1:4])
+    allp = np.vstack(pts)
+    return float(np.max(allp[:, :2].max(axis=0) - allp[:, :2].min(axis=0)))
+
+
+class _SideView:
+    """A 2D side view (z against x, to scale) that takes the 3D calls of plan_figure: the
+    y coordinate is dropped (the path spans under SIDE_VIEW_BELOW_M horizontally)."""
+
+    def __init__(self, ax) -> None:
+        self.ax = ax
+
+    @staticmethod
+    def _xz(args: tuple) -> tuple:
+        return (args[0], args[2], *args[3:])
+
+    def plot(self, *args, **kwargs):
+        kwargs.pop("zorder", None)
+        return self.ax.plot(*self._xz(args), **kwargs)
+
+    def scatter(self, *args, **kwargs):
+        kwargs.pop("depthshade", None)
+        return self.ax.scatter(*self._xz(args), **kwargs)
+
+    def legend(self, *args, **kwargs):
+        kwargs.update(loc="upper left", bbox_to_anchor=(1.03, 1.0))  # beside the column
+        return self.ax.legend(*args, **kwargs)
+
+    def finish(self) -> None:
+        ax = self.ax
+        lo, hi = ax.get_xlim()
+        mid = 0.5 * (lo + hi)
+        ax.set_xlim(min(lo, mid - 1.0), max(hi, mid + 1.0))
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+        ax.set_title("side view, to scale (the path spans under "
+                     f"{SIDE_VIEW_BELOW_M:g} m horizontally)", fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+
+
+def _to_scale(ax, points: np.ndarray) -> None:
+    """Equal scale on x, y and z (as the run's path_3d figure): 1 m is the same length on each
+    axis; an axis with no extent gets a tenth of the largest, so a vertical path is a thin
+    column, not a point."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    span = np.maximum(hi - lo, 0.1 * max(float(np.max(hi - lo)), 1e-3))
+    mid = 0.5 * (lo + hi)
+    ax.set_xlim(mid[0] - span[0] / 2, mid[0] + span[0] / 2)
+    ax.set_ylim(mid[1] - span[1] / 2, mid[1] + span[1] / 2)
+    ax.set_zlim(mid[2] - span[2] / 2, mid[2] + span[2] / 2)
+    ax.set_box_aspect(tuple(span), zoom=0.85)
+    ax.text2D(0.99, 0.02, "axes to scale", transform=ax.transAxes, ha="right", fontsize=8,
+              color="0.3")
 
 
 def _time_panels(fig, mission: Mission, summary: PlanSummary) -> None:
-    """Position, speed, acceleration (with the quasi-static swing) against time."""
+    """Position, speed, acceleration and the quasi-static swing against time, one quantity per
+    panel (no twin axis); a swing that is zero throughout is said, not drawn flat."""
     rows = _samples(mission, summary, 50.0)
     t, p, v, a = rows[:, 0], rows[:, 1:4], rows[:, 4:7], rows[:, 7:10]
-    axes = [fig.add_axes((0.6, 0.66 - 0.29 * k, 0.33, 0.24)) for k in range(3)]
+    _, swing = quasistatic_demands(a, mission.vehicle)
+    flat = not float(np.max(np.abs(swing))) > 1e-9  # deg: zero but for rounding
+    n = 3 if flat else 4
+    height, gap = (0.24, 0.29) if flat else (0.17, 0.215)
+    axes = [fig.add_axes((0.6, 0.88 - height - gap * k, 0.33, height)) for k in range(n)]
     for i, name in enumerate("xyz"):
         axes[0].plot(t, p[:, i], label=name)
     axes[0].set_ylabel("position [m]")
@@ -201,24 +300,21 @@ def _time_panels(fig, mission: Mission, summary: PlanSummary) -> None:
     axes[1].plot(t, np.hypot(v[:, 0], v[:, 1]), color="C1", ls="--", label="horizontal")
     axes[1].set_ylabel("speed [m/s]")
     axes[1].legend(fontsize=8)
-    _, swing = quasistatic_demands(a, mission.vehicle)
-    accel = axes[2].plot(t, np.linalg.norm(a, axis=1), color="C2", label="|a|")
+    axes[2].plot(t, np.linalg.norm(a, axis=1), color="C2", label="|a|")
     axes[2].set_ylabel("acceleration [m/s²]")
-    axes[2].set_xlabel("time [s]")
-    twin = axes[2].twinx()
-    swing_line = twin.plot(t, swing, color="C3", ls=":", label="quasi-static swing")
-    twin.set_ylabel("swing [deg]", color="C3")
-    # one legend for both axes of the panel, in a band kept free above the curves
-    lines = accel + swing_line
-    for ax, values in ((axes[2], np.linalg.norm(a, axis=1)), (twin, swing)):
-        top = float(values.max())
-        if top > 0:
-            ax.set_ylim(-0.04 * top, 1.3 * top)
-    axes[2].legend(lines, [line.get_label() for line in lines], fontsize=8, loc="upper center",
-                   ncol=2)
+    if flat:
+        axes[2].plot([], [], " ", label="quasi-static swing:\n0 deg throughout")
+    else:
+        axes[3].plot(t, swing, color="C3", label="quasi-static swing")
+        axes[3].set_ylabel("swing [deg]")
+        axes[3].legend(fontsize=8)
+    axes[2].legend(fontsize=8)
+    axes[-1].set_xlabel("time [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.set_xlim(t[0], max(t[-1], t[0] + 1e-9))
+        if ax is not axes[-1]:
+            ax.tick_params(labelbottom=False)
 
 
 def _waypoint_panels(fig, mission: Mission, summary: PlanSummary, start: np.ndarray) -> None:
