@@ -177,6 +177,8 @@ def test_summary_tracking_axis_fits_the_data_and_legends_leave_it_free():
         inside = ((pts[:, 0] >= box.x0) & (pts[:, 0] <= box.x1) & (pts[:, 1] >= box.y0)
                   & (pts[:, 1] <= box.y1))
         assert not inside.any(), ax.get_title(loc="left")
+        title = ax.title if ax.title.get_text() else ax._left_title
+        assert not box.overlaps(title.get_window_extent(renderer)), ax.get_title(loc="left")
 
 
 def test_summary_marks_the_snap_and_swing_figure_shades_the_slack():

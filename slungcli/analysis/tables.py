@@ -102,8 +102,8 @@ def render_report(metrics: Mapping[str, MetricValue], verdict: Verdict,
                   window: Mapping[str, Any] | None = None,
                   notes: Mapping[str, str] | None = None) -> Any:
     """The table titled with the mission name (and the analysis window, if restricted), then
-    one line per reason in `notes` (metric name -> why it is n/a; metrics with the same reason
-    share a line), then the verdict line (a rich Group)."""
+    the verdict line, then one line per reason in `notes` (metric name -> why it is n/a;
+    metrics with the same reason share a line) (a rich Group)."""
     from rich.console import Group
     from rich.markup import escape
     from rich.text import Text
@@ -119,7 +119,7 @@ def render_report(metrics: Mapping[str, MetricValue], verdict: Verdict,
         grouped.setdefault(why, []).append(name)
     lines = [Text(f"{', '.join(names)} n/a: {why}", style="yellow")
              for why, names in grouped.items()]
-    return Group(metrics_table(metrics, verdict, title), *lines, line)
+    return Group(metrics_table(metrics, verdict, title), line, *lines)
 
 
 # ---------------------------------------------------------------------------------------------

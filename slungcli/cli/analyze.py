@@ -15,6 +15,7 @@ from slungcli.cli.common import EXIT_FAILED, app, check_folder, console, fail, s
 from slungcli.cli.figformat import FormatOpt, figure_formats
 
 DECAY_METRICS = ("swing.damping_ratio", "swing.log_decrement", "swing.decay_rate_1ps")
+NOT_FREE_PREFIXES = ("driven", "below the noise")  # analysis.swing.free_decay_reason's
 
 # ---------------------------------------------------------------------------------------------
 # slung analyze
@@ -181,8 +182,8 @@ def analyze(
         # the swing-decay metrics are n/a for a driven or noise-level swing: say why under
         # the table, not only in the figure (the count of peaks alone would not say it)
         reasons = results_reasons[0]
-        notes = {name: reasons[name] for name in DECAY_METRICS if name in reasons
-                 and metrics.get(name) is None and metrics.get("swing.decay_peak_count")}
+        notes = {name: reasons[name] for name in DECAY_METRICS if metrics.get(name) is None
+                 and reasons.get(name, "").startswith(NOT_FREE_PREFIXES)}
         out.print(render_report(metrics, verdict, record.metadata, window=window, notes=notes))
     else:
         metrics_list = [r[3] for r in results]

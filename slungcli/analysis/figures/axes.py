@@ -213,18 +213,11 @@ def data_floor(y: np.ndarray, floor: float = LOG_FLOOR) -> float:
     return max(floor, 10.0 ** math.floor(math.log10(low)))
 
 
-def headroom(ax: Any, top: float, fraction: float = 0.33) -> None:
-    """Raise the y limit so that the data (up to `top`) fill the lower 1 - fraction of the
-    panel, and the legend, in the upper band, covers none of them; on a log axis in decades."""
-    lo, _ = ax.get_ylim()
-    if ax.get_yscale() == "log":
-        lo = max(lo, 1e-300)
-        top = max(top, lo * 10.0)
-        span = math.log10(top) - math.log10(lo)
-        ax.set_ylim(lo, 10.0 ** (math.log10(lo) + span / (1.0 - fraction)))
-    else:
-        top = max(top, lo + 1e-12)
-        ax.set_ylim(lo, lo + (top - lo) / (1.0 - fraction))
+def error_floor(error: np.ndarray, tolerance_m: float) -> float:
+    """The floor of a log axis of the position error: fitted to the data (`data_floor`), but
+    at most the decade of the tolerance, so the tolerance line is always above it."""
+    cap = 10.0 ** math.floor(math.log10(tolerance_m)) if tolerance_m > 0 else 1.0
+    return min(data_floor(error), cap)
 
 
 def _floor_line(ax: Any, unit: str, floor: float = LOG_FLOOR, short: bool = False) -> None:

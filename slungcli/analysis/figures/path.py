@@ -72,7 +72,7 @@ def _time_view(record: RunRecord, name: str, span_m: float) -> Any:
         ax.plot([t[-1]], [pl[-1, j]], "X", color="tab:red", mec="k", ms=8, zorder=7,
                 label="load end")
         ax.set_ylabel(f"{axis} [m]")
-        _legend(ax)
+    _legend(axes[0])  # the same curves on every panel: named once
     _finish_time_axes(axes, record)
     return fig
 

@@ -21,9 +21,9 @@ from slungcli.analysis.figures.axes import (
     _span_shade,
     _t_total,
     _threshold_band,
-    data_floor,
     decimation_indices,
     divergence_time_s,
+    error_floor,
 )
 from slungcli.analysis.figures.flight import _slack_shade
 from slungcli.analysis.figures.path import _points_label, _reference_line
@@ -40,7 +40,7 @@ def _summary_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPa
     t = record.time_s
     fig = _figure(8.6, 12.0)
     grid = fig.subplots(2, 2)
-    _margins(fig, left_in=0.8, right_in=0.3, top_in=1.15, bottom_in=0.95, hspace=0.6,
+    _margins(fig, left_in=0.8, right_in=0.3, top_in=1.3, bottom_in=0.95, hspace=0.72,
              wspace=0.22)
     head = f"{name}: {verdict}" if verdict else f"{name}: summary"
     color = "tab:red" if verdict and verdict.upper().startswith("FAIL") else (
@@ -69,10 +69,11 @@ def _summary_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPa
     # error magnitude
     ax = grid[0, 1]
     error = position_error_norm_m(record)
-    floor = data_floor(error)  # the axis fitted to the data, not to a fixed 1e-6 m
+    tol = p.tracking_tolerance_m
+    # the axis fitted to the data, not to a fixed 1e-6 m, but always showing the tolerance
+    floor = error_floor(error, tol)
     norm, floored = _floored(error, floor)
     _plot(ax, t, norm, color="k", label="|e|")
-    tol = p.tracking_tolerance_m
     ax.axhline(tol, color="tab:green", ls="--", lw=1.2, label=f"tolerance {tol:g} m")
     _arrival_lines(ax, metrics)
     _log_y(ax)
@@ -109,8 +110,12 @@ def _summary_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPa
         _shade_phases([a], record, label=False)
         # above the panel, right of its title: a legend inside would cover the data (the
         # error spans the whole log axis, the swing and tension the whole time axis)
-        a.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.2, ncols=3,
-                 fontsize=7.5, handlelength=1.5, columnspacing=1.0)
+        entries = len(a.get_legend_handles_labels()[1])
+        a.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.2,
+                 ncols=4 if entries == 4 else 3, fontsize=7.5, handlelength=1.5,
+                 columnspacing=1.0)
+        # the title above the legend's two rows, never under it
+        a.set_title(a.get_title(loc="left"), loc="left", pad=30.0)
     _phase_legend(fig, record)
     # top view
     ax = grid[1, 1]
@@ -127,7 +132,7 @@ def _summary_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPa
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title("path seen from above", loc="left", y=1.0)
+    ax.set_title("path seen from above", loc="left", pad=30.0)
     ax.legend(loc="best")
     return fig
 

@@ -12,6 +12,7 @@ from slungcli.analysis.figures.axes import (
     _log_y,
     _metric,
     _plot,
+    error_floor,
 )
 from slungcli.analysis.figures.style import _AXIS_COLORS, _legend, _stacked
 from slungcli.analysis.params import AnalysisParams
@@ -39,9 +40,11 @@ def _error_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPara
     ax.set_ylabel("error per axis [m]")
     _legend(ax)
     ax = axes[1]
-    norm, floored = _floored(position_error_norm_m(record))  # log scale: zeros at the floor
-    _plot(ax, t, norm, color="k", label="|e|")
     tol = p.tracking_tolerance_m
+    error = position_error_norm_m(record)
+    floor = error_floor(error, tol)  # fitted to the data, as the summary's tracking panel
+    norm, floored = _floored(error, floor)  # log scale: zeros at the floor
+    _plot(ax, t, norm, color="k", label="|e|")
     ax.axhline(tol, color="tab:green", ls="--", lw=1.2, label=f"tolerance {tol:g} m")
     settle = _metric(metrics, "tracking.settling_time_s")
     if settle is not None and settle > t[0]:
@@ -49,8 +52,10 @@ def _error_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPara
                    label=f"within tolerance\nfrom {settle:.3g} s")
     _arrival_lines(ax, metrics)
     _log_y(ax)
+    ax.set_ylim(floor / 2.0 if floored else max(float(norm.min()) / 2.0, floor / 2.0),
+                1.3 * max(float(norm.max()), tol))
     if floored:
-        _floor_line(ax, "m")
+        _floor_line(ax, "m", floor)
     ax.set_ylabel("|error| [m] (log scale)")
     final, rms = _metric(metrics, "tracking.final_m"), _metric(metrics, "tracking.rms_m")
     if final is not None and rms is not None:
