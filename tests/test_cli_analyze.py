@@ -607,6 +607,22 @@ def test_plots_writes_the_figures(call_slung, logs: Logs, tmp_path: Path) -> Non
     assert f"wrote {len(FIGURES)} figures to {folder}" in err
 
 
+def test_plots_in_each_format(call_slung, logs: Logs, tmp_path: Path) -> None:
+    """`--format` (repeatable, comma lists) writes each figure in each format; a bad one is
+    one line, exit 2, nothing written."""
+    folder = tmp_path / "figs"
+    code, _, err = call_slung("analyze", logs.s1, "--plots", folder, "--format", "pdf,svg",
+                              "--format", "png")
+    assert code == 0, err
+    names = {p.name for p in folder.iterdir()}
+    assert names == {f"{f}.{ext}" for f in FIGURES for ext in ("png", "pdf", "svg")}
+    assert (folder / "summary.pdf").read_bytes()[:5] == b"%PDF-"
+    assert b"<svg" in (folder / "summary.svg").read_bytes()[:500]
+    code, _, err = call_slung("analyze", logs.s1, "--plots", tmp_path / "bad", "--format", "gif")
+    assert code == 2 and "--format" in err and "gif" in err and "Traceback" not in err
+    assert not (tmp_path / "bad").exists()
+
+
 def test_list_metrics(call_slung) -> None:
     code, out, err = call_slung("analyze", "--list-metrics")  # no log needed
     assert code == 0, err

@@ -66,11 +66,14 @@ def write_plots(record: RunRecord, metrics: Mapping[str, Any], out_dir: str | Pa
                 prefix: str = "", formats: Sequence[str] = ("png",)) -> list[Path]:
     """Write the figures of one run as PNG files in out_dir (created if needed), all or none
     (`write_figure_set`), and return their paths, in the order of FIGURES: summary (the four
-    most telling panels, `verdict` in the title, e.g. report.verdict_line(...)), swing (r1, r2,
-    r3, w, swing angle), swing_decay (the envelope fit behind the damping ratio),
-    position_error, thrust_tension, attitude (roll, pitch, yaw, body rates, tilt), torques,
-    path_3d; then motors (rotor speeds and commands with their limits, runs with rotors) and
-    wind (at the quadrotor and the load, runs with wind). `metrics` is compute_metrics'
+    most telling panels, `verdict` in the title, e.g. report.verdict_line(...), the snaps
+    marked), swing (r1, r2, r3, w, swing angle, the slack intervals shaded), swing_decay (the
+    envelope fit behind the damping ratio, or why it is n/a), position_error, thrust_tension,
+    attitude (roll, pitch, yaw, body rates, tilt), torques (commanded, and applied with
+    rotors), path_3d (against time when the path spans under 1 m horizontally); then motors
+    (rotor speeds and commands with their limits, and the differential speeds, runs with
+    rotors) and wind (at the quadrotor and the load, one panel if they are the same; runs with
+    wind). `metrics` is compute_metrics'
     output (for settling times, peaks, m_l g); `params` gives the thresholds drawn (default:
     from the stored mission). File names are `<prefix><figure>.png`."""
     figures = render_plots(record, metrics, params=params, verdict=verdict, prefix=prefix)
