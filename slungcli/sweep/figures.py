@@ -129,7 +129,9 @@ def histogram_figure(rows: list[dict], metric: str, lo: Any, hi: Any) -> Any | N
     if hi_v == lo_v:
         ax.bar([lo_v], [len(values)], width=max(abs(lo_v) * 0.02, 1e-12), color=PASS_COLOR,
                alpha=0.8)
-        ax.text(0.5, 0.6, f"all {len(values)} values equal: {lo_v:.6g}", transform=ax.transAxes,
+        said = (f"all {len(values)} values equal: {lo_v:.6g}" if len(values) > 1
+                else f"one value: {lo_v:.6g}")
+        ax.text(0.5, 0.6, said, transform=ax.transAxes,
                 ha="center", va="center", fontsize=10,
                 bbox={"boxstyle": "round,pad=0.3", "fc": "white", "ec": "0.6"})
     elif spans_decades(values):

@@ -111,11 +111,12 @@ def _summary_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPa
         # above the panel, right of its title: a legend inside would cover the data (the
         # error spans the whole log axis, the swing and tension the whole time axis)
         entries = len(a.get_legend_handles_labels()[1])
-        a.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.2,
-                 ncols=4 if entries == 4 else 3, fontsize=7.5, handlelength=1.5,
-                 columnspacing=1.0)
-        # the title above the legend's two rows, never under it
-        a.set_title(a.get_title(loc="left"), loc="left", pad=30.0)
+        legend = a.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.2,
+                          ncols=4 if entries == 4 else 3, fontsize=7.5, handlelength=1.5,
+                          columnspacing=1.0)
+        # the title above the legend, never under it: pad by the legend's own height
+        height_pt = legend.get_window_extent(fig.canvas.get_renderer()).height * 72.0 / fig.dpi
+        a.set_title(a.get_title(loc="left"), loc="left", pad=max(30.0, height_pt + 4.0))
     _phase_legend(fig, record)
     # top view
     ax = grid[1, 1]
