@@ -30,6 +30,7 @@ def _swing_figure(record: RunRecord, metrics: Mapping[str, Any], p: AnalysisPara
     t, r, w = record.time_s, record.cable_direction, record.cable_angular_velocity_radps
     fig, axes = _stacked(4, 9.0, f"{name}: swing of the load (cable direction r, quadrotor to "
                          "load)")
+    _margins(fig, left_in=1.15)  # r3 near -1 is written in full (no offset): wide tick labels
     ax = axes[0]
     _plot(ax, t, r[:, 0], color=_AXIS_COLORS[0], label="r1 (x)")
     _plot(ax, t, r[:, 1], color=_AXIS_COLORS[1], label="r2 (y)")
