@@ -16,6 +16,7 @@ from slungcli.analysis.figures.axes import (
     _log_y,
     _params,
     _plot,
+    error_floor,
     mission_name,
 )
 from slungcli.analysis.figures.style import _legend, _stacked, _style, encoded, write_figure_set
@@ -98,15 +99,18 @@ def render_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str],
 
         fig, axes = _stacked(2, 7.0, f"{title_names}: load position error compared")
         any_floored = False
-        for rec, label, color in zip(records, labels, colors, strict=True):
-            norm, floored = _floored(position_error_norm_m(rec))
+        tol = ps[0].tracking_tolerance_m
+        errors = [position_error_norm_m(rec) for rec in records]
+        # one floor for all runs, fitted to their data (as the summary's tracking panel)
+        floor = min(error_floor(e, tol) for e in errors)
+        for rec, error, label, color in zip(records, errors, labels, colors, strict=True):
+            norm, floored = _floored(error, floor)
             any_floored |= floored
             _plot(axes[0], rec.time_s, norm, color=color, label=label)
-        tol = ps[0].tracking_tolerance_m
         axes[0].axhline(tol, color="tab:green", ls="--", lw=1.2, label=f"tolerance {tol:g} m")
         _log_y(axes[0])
         if any_floored:
-            _floor_line(axes[0], "m")
+            _floor_line(axes[0], "m", floor)
         axes[0].set_ylabel("|load position error| [m] (log scale)")
         # how far apart the loads are at the same time (linear scale: a 1 mm gap shows)
         ax = axes[1]
