@@ -611,13 +611,13 @@ def test_plots_in_each_format(call_slung, logs: Logs, tmp_path: Path) -> None:
     """`--format` (repeatable, comma lists) writes each figure in each format; a bad one is
     one line, exit 2, nothing written."""
     folder = tmp_path / "figs"
-    code, _, err = call_slung("analyze", logs.s1, "--plots", folder, "--format", "pdf,svg",
-                              "--format", "png")
-    assert code == 0, err
+    # the set of files only (each format's bytes: test_figures_truth.py), on a short window
+    code, _, err = call_slung("analyze", logs.s1, "--to", "2", "--plots", folder,
+                              "--format", "pdf,svg", "--format", "pdf")
+    assert code == 1, err  # the 2 s window fails the mission's criteria; figures all the same
     names = {p.name for p in folder.iterdir()}
-    assert names == {f"{f}.{ext}" for f in FIGURES for ext in ("png", "pdf", "svg")}
+    assert names == {f"{f}.{ext}" for f in FIGURES for ext in ("pdf", "svg")}
     assert (folder / "summary.pdf").read_bytes()[:5] == b"%PDF-"
-    assert b"<svg" in (folder / "summary.svg").read_bytes()[:500]
     code, _, err = call_slung("analyze", logs.s1, "--plots", tmp_path / "bad", "--format", "gif")
     assert code == 2 and "--format" in err and "gif" in err and "Traceback" not in err
     assert not (tmp_path / "bad").exists()

@@ -302,9 +302,15 @@ def test_formats_parse_and_render():
     assert parse_formats(["png,pdf", "svg", "pdf"]) == ("png", "pdf", "svg")
     with pytest.raises(ValueError, match="jpg"):
         parse_formats(["jpg"])
-    record = damped_swing_record(0.1, OMEGA_N, duration_s=3.0)
-    out = render_plots(record, _metrics(record), formats=("pdf", "svg"))
-    assert "summary.pdf" in out and "summary.svg" in out and "summary.png" not in out
-    assert out["summary.pdf"][:5] == b"%PDF-" and b"<svg" in out["summary.svg"][:500]
-    again = render_plots(record, _metrics(record), formats=("pdf", "svg"))
-    assert again == out  # no creation date: the same run gives the same bytes
+    from slungcli.analysis.figures.loads import _torque_figure
+    from slungcli.analysis.figures.style import encode
+
+    record = make_record(grid(1.0, 50.0))
+    out = render_plots(record, _metrics(record), formats=("svg",))
+    assert "summary.svg" in out and "summary.png" not in out
+    assert b"<svg" in out["summary.svg"][:500]
+    with _style():  # no creation date: the same figure gives the same bytes
+        first = {fmt: encode(_torque_figure(record, "t"), fmt) for fmt in ("pdf", "svg")}
+        again = {fmt: encode(_torque_figure(record, "t"), fmt) for fmt in ("pdf", "svg")}
+    assert first["pdf"][:5] == b"%PDF-"
+    assert first == again

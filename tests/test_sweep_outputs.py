@@ -26,17 +26,14 @@ def test_plots_scatter_histogram_and_grid_heatmap(call_slung, grid_sweep: Path,
                                                   tmp_path: Path) -> None:
     plots = tmp_path / "plots"
     code, _, err = call_slung("sweep", grid_sweep, "-j", "1", "-o", tmp_path / "r.csv",
-                              "--plots", plots)
+                              "--plots", plots, "--format", "png,svg")
     assert code == 0, err
-    names = sorted(p.name for p in plots.iterdir())
+    names = sorted(p.name for p in plots.iterdir() if p.suffix == ".png")
     for kind in ("scatter", "hist", "heatmap"):
         assert f"{kind}-swing.peak_deg.png" in names
     assert all((plots / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names)
-    code, _, err = call_slung("sweep", grid_sweep, "-j", "1", "-o", tmp_path / "r.csv",
-                              "--plots", tmp_path / "svg", "--format", "svg")
-    assert code == 0, err
-    svgs = sorted(p.name for p in (tmp_path / "svg").iterdir())
-    assert svgs == [n.replace(".png", ".svg") for n in names]
+    svgs = sorted(p.name for p in plots.iterdir() if p.suffix == ".svg")
+    assert svgs == [n.replace(".png", ".svg") for n in names]  # --format: each figure in each
 
 
 def test_parquet_holds_the_csv_values(call_slung, grid_sweep: Path, tmp_path: Path) -> None:
