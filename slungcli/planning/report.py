@@ -174,7 +174,7 @@ def plan_figure(mission: Mission, summary: PlanSummary):
     start = np.asarray(mission.initial_state.load_position_m, dtype=float)
     if _horizontal_span_m(mission, summary, start) < SIDE_VIEW_BELOW_M:
         # a 3D view of a vertical path or a hover is a sliver with overlapping ticks
-        ax3 = _SideView(fig.add_axes((0.07, 0.1, 0.4, 0.78)))
+        ax3 = _SideView(fig.add_axes((0.26, 0.1, 0.26, 0.7)))
     else:
         ax3 = fig.add_axes((0.0, 0.04, 0.5, 0.86), projection="3d", computed_zorder=False)
     drawn = [start[None, :]]
@@ -251,7 +251,11 @@ class _SideView:
         return self.ax.scatter(*self._xz(args), **kwargs)
 
     def legend(self, *args, **kwargs):
-        kwargs.update(loc="upper left", bbox_to_anchor=(1.03, 1.0))  # beside the column
+        # in the figure's top left corner, as the 3D view's, left of the panel (which is
+        # placed right of it): beside or below, a tall or wide panel's legend would run into
+        # the time panels or the axis label
+        kwargs.update(loc="upper left", bbox_to_anchor=(0.005, 0.93),
+                      bbox_transform=self.ax.figure.transFigure)
         return self.ax.legend(*args, **kwargs)
 
     def finish(self) -> None:
@@ -262,8 +266,8 @@ class _SideView:
         ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("z [m]")
-        ax.set_title("side view, to scale (the path spans under "
-                     f"{SIDE_VIEW_BELOW_M:g} m horizontally)", fontsize=9, loc="left")
+        ax.set_title(f"side view, to scale\n(under {SIDE_VIEW_BELOW_M:g} m horizontally)",
+                     fontsize=9, loc="left")
         ax.grid(alpha=0.3)
 
 
