@@ -281,6 +281,31 @@ def test_sweep_figures_count_na_runs_and_colour_by_the_metric():
         assert any(label.startswith("outside its\nlimits (1)") for label in labels)
 
 
+def test_sweep_scatter_and_heatmap_log_scales_for_decades():
+    from slungcli.sweep.figures import heatmap_figure, scatter_figure
+
+    class Grid:
+        method = "grid"
+        keys = ("a", "b")
+
+        class _V:
+            def __init__(self, key, points):
+                self.key, self.points = key, points
+
+        vary = (_V("a", [0.001, 0.1, 10.0]), _V("b", [1.0, 2.0]))
+
+    rows = [{"run": k, "passed": True, "a": Grid.vary[0].points[k // 2],
+             "b": Grid.vary[1].points[k % 2], "metrics": {"m": 10.0 ** (-k)}} for k in range(6)]
+    with _style():
+        fig = scatter_figure(Grid(), rows, "m", None, None)
+        assert fig.axes[0].get_xscale() == "log" and fig.axes[0].get_yscale() == "log"
+        assert fig.axes[1].get_xscale() == "linear"  # b spans a factor 2 only
+        fig = heatmap_figure(Grid(), rows, "m", None, None)
+        from matplotlib.colors import LogNorm
+
+        assert isinstance(fig.axes[0].collections[0].norm, LogNorm)
+
+
 def test_sweep_title_does_not_clip():
     from slungcli.sweep.figures import scatter_figure
 
