@@ -47,7 +47,8 @@ def _m(name: str, unit: str, heading: str, description: str, undefined_when: str
     return MetricInfo(name, unit, heading, description, undefined_when)
 
 
-_NO_DECAY = "fewer than 3 decaying swing peaks above the noise floor"
+_NO_DECAY = ("fewer than 3 decaying swing peaks above the noise floor, or the peaks are not a free "
+             "decay (a varying wind drives the swing, or it is below the noise)")
 _NO_LOAD_MASS = "the mission gives no load mass"
 _NO_MASSES = "the mission gives no quadrotor and load masses"
 _NO_SAMPLES = "the run has no samples"
