@@ -12,6 +12,10 @@ from typing import Annotated
 import typer
 
 from slungcli.cli.common import EXIT_FAILED, app, check_folder, console, fail, stderr, write_atomic
+from slungcli.cli.figformat import FormatOpt, figure_formats
+
+DECAY_METRICS = ("swing.damping_ratio", "swing.log_decrement", "swing.decay_rate_1ps")
+NOT_FREE_PREFIXES = ("driven", "below the noise")  # analysis.swing.free_decay_reason's
 
 # ---------------------------------------------------------------------------------------------
 # slung analyze
@@ -43,8 +47,9 @@ def analyze(
         help="Write a JUnit XML report, one test case per criterion.", show_default=False,
         metavar="FILE.xml")] = None,
     plots: Annotated[Path | None, typer.Option(
-        help="Write PNG figures into this folder (the whole set or nothing).",
+        help="Write the figures into this folder (the whole set or nothing; --format).",
         show_default=False, metavar="DIR")] = None,
+    formats: FormatOpt = None,
     criteria_file: Annotated[Path | None, typer.Option(
         "--criteria", help="YAML file of limits: `metric.name: {max: V}` (over the mission's).",
         show_default=False, metavar="FILE.yaml")] = None,
@@ -122,6 +127,7 @@ def analyze(
         if Path(json_out).is_dir():
             fail(f"{json_out}: --json is a folder; give a file name (or - for stdout)")
         check_folder(Path(json_out))
+    fig_formats = figure_formats(formats)
     if plots is not None:
         # the nearest existing path on the way up must be a folder, or mkdir fails at the end
         existing = next(p for p in (plots, *plots.parents) if p.exists())
@@ -162,6 +168,7 @@ def analyze(
                  "tracking_tolerance_m": tolerance}
     labels = _labels(runs)
     results = []
+    results_reasons = []
     from slungcli.api.analyses import evaluate_record
 
     for path, record in zip(runs, records, strict=True):
@@ -172,10 +179,16 @@ def analyze(
             fail(str(exc))
         results.append((path, record, done.params, done.metrics, done.criteria,
                         done.evaluation))
+        results_reasons.append(done.reasons)
     out = console(to_stderr=json_out == "-")
     if len(results) == 1:
         path, record, _params, metrics, _criteria, verdict = results[0]
-        out.print(render_report(metrics, verdict, record.metadata, window=window))
+        # the swing-decay metrics are n/a for a driven or noise-level swing: say why under
+        # the table, not only in the figure (the count of peaks alone would not say it)
+        reasons = results_reasons[0]
+        notes = {name: reasons[name] for name in DECAY_METRICS if metrics.get(name) is None
+                 and reasons.get(name, "").startswith(NOT_FREE_PREFIXES)}
+        out.print(render_report(metrics, verdict, record.metadata, window=window, notes=notes))
     else:
         metrics_list = [r[3] for r in results]
         verdicts = [r[5] for r in results]
@@ -205,7 +218,7 @@ def analyze(
                   for r, label in zip(results, labels, strict=True)]
         write_atomic(junit, junit_report(suites).encode())
     if plots is not None:
-        _write_plots(plots, results, labels)
+        _write_plots(plots, results, labels, fig_formats)
     if not all(r[5].passed for r in results):
         raise typer.Exit(EXIT_FAILED)
 
@@ -217,7 +230,8 @@ def _sample_window(window: dict, record) -> dict:
             "end_s": float(t[-1]) if t.shape[0] else None}
 
 
-def _write_plots(folder: Path, results: list, labels: list[str]) -> None:
+def _write_plots(folder: Path, results: list, labels: list[str],
+                 formats: tuple[str, ...] = ("png",)) -> None:
     """Every figure drawn in memory first, then written as a set (all or nothing)."""
     from slungcli.analysis.figures.compare import render_comparison_plots
     from slungcli.analysis.figures.run import render_plots
@@ -228,10 +242,11 @@ def _write_plots(folder: Path, results: list, labels: list[str]) -> None:
         if len(results) == 1:
             _, record, params, metrics, _, verdict = results[0]
             rendered = render_plots(record, metrics, params=params,
-                                            verdict=verdict_line(verdict))
+                                    verdict=verdict_line(verdict), formats=formats)
         else:
             rendered = render_comparison_plots([r[1] for r in results], labels,
-                                                       params=[r[2] for r in results])
+                                               params=[r[2] for r in results],
+                                               formats=formats)
     except ValueError as exc:  # a run without samples
         fail(f"{folder}: cannot draw the figures: {exc}")
     try:

@@ -158,7 +158,7 @@ def _metric(metrics: Mapping[str, Any], name: str) -> float | None:
     return float(value) if isinstance(value, int | float) and math.isfinite(value) else None
 
 
-def _span_shade(ax: Any, intervals: Sequence[tuple[float, float]], color: str, label: str,
+def _span_shade(ax: Any, intervals: Sequence[tuple[float, float]], color: str, label: str | None,
                 t_total: float) -> None:
     """Shade intervals; each at least 0.4 % of the time axis wide, so a 0.1 s slack in a 240 s
     run still shows."""
@@ -201,10 +201,30 @@ def _floored(y: np.ndarray, floor: float = LOG_FLOOR) -> tuple[np.ndarray, bool]
     return np.maximum(y, floor), bool(np.any(y < floor))
 
 
-def _floor_line(ax: Any, unit: str, floor: float = LOG_FLOOR) -> None:
+def data_floor(y: np.ndarray, floor: float = LOG_FLOOR) -> float:
+    """A log axis's floor fitted to the data: the decade below the 1st percentile of the
+    positive values (never below `floor`), so that the axis does not spend decades on a floor
+    the data never reach (a run whose error starts at exactly 0)."""
+    y = np.asarray(y, dtype=float)
+    positive = y[np.isfinite(y) & (y > 0.0)]
+    if positive.size == 0:
+        return floor
+    low = float(np.percentile(positive, 1.0))
+    return max(floor, 10.0 ** math.floor(math.log10(low)))
+
+
+def error_floor(error: np.ndarray, tolerance_m: float) -> float:
+    """The floor of a log axis of the position error: fitted to the data (`data_floor`), but
+    at most the decade of the tolerance, so the tolerance line is always above it."""
+    cap = 10.0 ** math.floor(math.log10(tolerance_m)) if tolerance_m > 0 else 1.0
+    return min(data_floor(error), cap)
+
+
+def _floor_line(ax: Any, unit: str, floor: float = LOG_FLOOR, short: bool = False) -> None:
     """Say where a log axis floors its values, so that an exact zero is not read as 1 um."""
     ax.axhline(floor, color="0.45", ls=":", lw=1.0,
-               label=f"floor {floor:g} {unit}:\nsmaller values\n(and zeros) drawn here")
+               label=f"below {floor:g} {unit}\n(and 0) drawn at it" if short else
+               f"floor {floor:g} {unit}:\nsmaller values\n(and zeros) drawn here")
     lo, hi = ax.get_ylim()
     ax.set_ylim(min(lo, floor / 2.0), hi)
 

@@ -16,9 +16,10 @@ from slungcli.analysis.figures.axes import (
     _log_y,
     _params,
     _plot,
+    error_floor,
     mission_name,
 )
-from slungcli.analysis.figures.style import _legend, _png, _stacked, _style, write_figure_set
+from slungcli.analysis.figures.style import _legend, _stacked, _style, encoded, write_figure_set
 from slungcli.analysis.params import AnalysisParams
 from slungcli.analysis.tracking import position_error_norm_m
 from slungcli.log.record import RunRecord
@@ -38,7 +39,8 @@ def write_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str],
 
 
 def render_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str], *,
-                            params: Sequence[AnalysisParams] | None = None) -> dict[str, bytes]:
+                            params: Sequence[AnalysisParams] | None = None,
+                            formats: Sequence[str] = ("png",)) -> dict[str, bytes]:
     """Overlay figures of several runs, one line per run with a legend naming it:
     compare_swing.png (swing angle, and |(r1, r2)| on a log scale to compare decay rates),
     compare_error.png (|load position error|, log), compare_tension.png (tension, with each
@@ -93,19 +95,22 @@ def render_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str],
         differences(axes[2], lambda r: r.swing_angle_deg, "deg")
         axes[2].set_ylabel("swing angle\ndifference [deg]")
         _finish_overlay(axes, t_max)
-        paths["compare_swing.png"] = _png(fig)
+        paths.update(encoded("compare_swing", fig, formats))
 
         fig, axes = _stacked(2, 7.0, f"{title_names}: load position error compared")
         any_floored = False
-        for rec, label, color in zip(records, labels, colors, strict=True):
-            norm, floored = _floored(position_error_norm_m(rec))
+        tol = ps[0].tracking_tolerance_m
+        errors = [position_error_norm_m(rec) for rec in records]
+        # one floor for all runs, fitted to their data (as the summary's tracking panel)
+        floor = min(error_floor(e, tol) for e in errors)
+        for rec, error, label, color in zip(records, errors, labels, colors, strict=True):
+            norm, floored = _floored(error, floor)
             any_floored |= floored
             _plot(axes[0], rec.time_s, norm, color=color, label=label)
-        tol = ps[0].tracking_tolerance_m
         axes[0].axhline(tol, color="tab:green", ls="--", lw=1.2, label=f"tolerance {tol:g} m")
         _log_y(axes[0])
         if any_floored:
-            _floor_line(axes[0], "m")
+            _floor_line(axes[0], "m", floor)
         axes[0].set_ylabel("|load position error| [m] (log scale)")
         # how far apart the loads are at the same time (linear scale: a 1 mm gap shows)
         ax = axes[1]
@@ -124,7 +129,7 @@ def render_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str],
         _legend(ax)
         axes[1].set_ylabel("distance between\nthe loads [m]")
         _finish_overlay(axes, t_max)
-        paths["compare_error.png"] = _png(fig)
+        paths.update(encoded("compare_error", fig, formats))
 
         fig, axes = _stacked(2, 7.0, f"{title_names}: cable tension compared")
         for rec, p, label, color in zip(records, ps, labels, colors, strict=True):
@@ -138,7 +143,7 @@ def render_comparison_plots(records: Sequence[RunRecord], labels: Sequence[str],
         differences(axes[1], lambda r: r.tension_n, "N")
         axes[1].set_ylabel("tension\ndifference [N]")
         _finish_overlay(axes, t_max)
-        paths["compare_tension.png"] = _png(fig)
+        paths.update(encoded("compare_tension", fig, formats))
     return paths
 
 
