@@ -886,6 +886,10 @@ def test_every_other_check_is_enforced(mission_dict) -> None:
         "_check_load_drag": [("set", "vehicle.drag", {"load_area_m2": 0.01})],
         "_check_turbulence": [("set", "environment", {"wind": {"turbulence": {}}})],
         "_check_ground": [("set", "environment", {"ground_altitude_m": 0.5})],
+        # issue 18: a shaped timing whose shaper cannot be made for its mode
+        "resolve_shaped_timing": [("set", "reference.timing", {
+            "profile": "shaped", "speed_mps": 1.0, "max_accel_mps2": 1.0, "shaper": "ei",
+            "swing_frequency_radps": 6.0, "swing_damping_ratio": 0.85})],
     }
     assert set(breaks) == {check.__name__ for _d, check in OTHER_CHECKS}
     for name, edits in breaks.items():

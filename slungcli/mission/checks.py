@@ -135,12 +135,80 @@ def _check_timing_keys(d: _Draft) -> None:
     ref = d.reference
     if not isinstance(ref, PathReference):
         return
-    if ref.timing.profile == "smooth" and ref.timing.max_accel_mps2 is None:
-        raise d.fail("reference.timing.max_accel_mps2", "missing: the smooth profile needs a "
-                     "maximum acceleration (and speed_mps as maximum speed)")
-    if ref.timing.profile == "constant-speed" and ref.timing.max_accel_mps2 is not None:
-        raise d.fail("reference.timing.max_accel_mps2", "only the smooth profile takes a "
-                     "maximum acceleration")
+    profile = ref.timing.profile
+    if profile in ("smooth", "shaped") and ref.timing.max_accel_mps2 is None:
+        raise d.fail("reference.timing.max_accel_mps2", f"missing: the {profile} profile needs "
+                     f"a maximum acceleration (and speed_mps as maximum speed)")
+    if profile == "constant-speed" and ref.timing.max_accel_mps2 is not None:
+        raise d.fail("reference.timing.max_accel_mps2", "only the smooth and shaped profiles "
+                     "take a maximum acceleration")
+    _check_shaper_keys(d)
+
+
+# -- shaped timing (issue 18) -----------------------------------------------------------------
+
+SHAPER_KEYS = ("shaper", "swing_frequency_radps", "swing_damping_ratio")
+
+
+def _check_shaper_keys(d: _Draft) -> None:
+    timing = d.reference.timing
+    if timing.profile == "shaped":
+        return
+    for name in SHAPER_KEYS:
+        if getattr(timing, name) is not None:
+            raise d.fail(f"reference.timing.{name}", "only the shaped profile takes a shaper")
+
+
+def resolve_shaped_timing(d: _Draft) -> None:
+    """A shaped timing's shaper (absent: zvd) and swing mode: the keys, or where they are absent
+    the swing mode of the closed loop at the final point (slung check's hover check), the mode
+    the controller's swing damping gives (not sqrt(g/l)). Sets d.reference's timing."""
+    import dataclasses
+
+    ref = d.reference
+    if not isinstance(ref, PathReference) or ref.timing.profile != "shaped":
+        return
+    timing = ref.timing
+    w, zeta = timing.swing_frequency_radps, timing.swing_damping_ratio
+    w_from = zeta_from = "mission"
+    if w is None or zeta is None:
+        swing = _hover_swing_mode(d)
+        if w is None:
+            w, w_from = swing.frequency_radps, "hover check"
+        if zeta is None:
+            zeta, zeta_from = swing.damping_ratio, "hover check"
+        if not (w > 0.0 and 0.0 <= zeta < 1.0):
+            key = "swing_frequency_radps" if w_from != "mission" else "swing_damping_ratio"
+            raise d.fail(f"reference.timing.{key}", f"absent, and the closed loop's swing mode "
+                         f"at the final point (slung check) is no damped oscillation "
+                         f"({swing.frequency_radps:.4g} rad/s, damping ratio "
+                         f"{swing.damping_ratio:.3g}): give swing_frequency_radps and "
+                         f"swing_damping_ratio")
+    shaper = timing.shaper or "zvd"
+    from slungcli.planning.shaping import design
+
+    try:
+        design(shaper, w, zeta)
+    except ValueError as exc:
+        raise d.fail("reference.timing.shaper", f"{exc} (swing mode {w:.4g} rad/s, damping "
+                     f"ratio {zeta:.3g})") from None
+    from slungcli.planning.reference import SwingMode
+
+    mode = SwingMode(float(w), float(zeta), w_from, zeta_from)
+    d.reference = dataclasses.replace(ref, timing=dataclasses.replace(
+        timing, shaper=shaper, swing_mode=mode))
+
+
+def _hover_swing_mode(d: _Draft):
+    """The swing mode of slung check's hover check, on the mission as parsed so far."""
+    from slungcli.mission.types import Mission, SimSettings
+    from slungcli.sim.stability import check_hover
+
+    sim = {**d.sim, "duration_s": d.sim["dt_s"]}  # the check reads no duration
+    mission = Mission(name=d.name, vehicle=d.vehicle, controller=d.controller,
+                      reference=d.reference, initial_state=d.initial, sim=SimSettings(**sim),
+                      cable=d.cable, environment=d.environment, sensors=d.sensors)
+    return check_hover(mission).swing_mode
 
 
 def _check_path_duration(d: _Draft) -> None:
@@ -363,7 +431,9 @@ OTHER_CHECKS: tuple[Check, ...] = (  # in the order they run
     ("one `safety_fractions` entry per safety altitude", _check_fraction_count),
     (f"a path's points (start, safety points, final) lie at least {_fmt_num(MIN_KNOT_GAP_M)} m "
      f"apart horizontally", _check_knot_spacing),
-    ("a `smooth` timing needs `max_accel_mps2`; `constant-speed` takes none", _check_timing_keys),
+    ("a `smooth` or `shaped` timing needs `max_accel_mps2`; `constant-speed` takes none; only "
+     "`shaped` takes `shaper`, `swing_frequency_radps`, `swing_damping_ratio`",
+     _check_timing_keys),
     (f"a path's length / `speed_mps` (the least its planned duration can be) is at most "
      f"{_fmt_num(MAX_STEPS)} steps of `sim.dt_s`", _check_path_duration),
     ("`sim.log_rate_hz` is at most the step rate 1 / `sim.dt_s` and divides it (a whole number "
@@ -382,6 +452,8 @@ OTHER_CHECKS: tuple[Check, ...] = (  # in the order they run
     ("with `environment.ground_altitude_m`: the initial load and quadrotor (p_l - l r) and every "
      "reference point (hover point, waypoints, path start, safety altitudes, final) above the "
      "ground", _check_ground),
+    ("a `shaped` timing's swing mode: the keys, or the closed loop's at the final point (`slung "
+     "check`), a damped oscillation the shaper can be designed for", resolve_shaped_timing),
     (f"`sim.duration_s` (given, or the default) is at least one step and at most "
      f"{_fmt_num(MAX_STEPS)} steps of `sim.dt_s`", _check_steps),
     (f"`sim.duration_s` * `sim.log_rate_hz` is at most {_fmt_num(MAX_LOG_SAMPLES)} log samples",

@@ -263,14 +263,27 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "timing": Key("map", "path: time parameterisation"),
     },
     "reference.timing": {
-        "profile": Key("string", "constant-speed (the paper: horizontal distance = speed t) or "
-                       "smooth (rest to rest, minimum jerk)", True,
-                       choices=("constant-speed", "smooth")),
-        "speed_mps": Key("number", "constant-speed: horizontal speed; smooth: maximum speed "
-                         "along the path, m/s", True, rule="positive",
-                         range=Range(1e-3, 100.0, "m/s")),
-        "max_accel_mps2": Key("number", "smooth: maximum acceleration along the path, m/s^2",
-                              rule="positive", range=Range(1e-3, 1e3, "m/s^2")),
+        "profile": Key("string", "constant-speed (the paper: horizontal distance = speed t), "
+                       "smooth (rest to rest, minimum jerk) or shaped (smooth convolved with an "
+                       "input shaper for the swing mode)", True,
+                       choices=("constant-speed", "smooth", "shaped")),
+        "speed_mps": Key("number", "constant-speed: horizontal speed; smooth, shaped: maximum "
+                         "speed of the smooth profile along the path, m/s", True,
+                         rule="positive", range=Range(1e-3, 100.0, "m/s")),
+        "max_accel_mps2": Key("number", "smooth, shaped: maximum acceleration of the smooth "
+                              "profile along the path, m/s^2", rule="positive",
+                              range=Range(1e-3, 1e3, "m/s^2")),
+        # -- shaped timing (issue 18) --
+        "shaper": Key("string", "shaped: the input shaper, zv (2 impulses, + half a swing "
+                      "period), zvd or ei (3 impulses, + one period) (absent: zvd)",
+                      choices=("zv", "zvd", "ei")),
+        "swing_frequency_radps": Key("number", "shaped: natural frequency of the swing mode "
+                                     "the shaper cancels, rad/s (absent: the closed loop's "
+                                     "swing mode at the final point, as `slung check` finds it)",
+                                     rule="positive", range=Range(1e-2, 1e3, "rad/s")),
+        "swing_damping_ratio": Key("number", "shaped: damping ratio of that mode (absent: the "
+                                   "closed loop's, as `slung check` finds it)",
+                                   range=Range(0.0, 0.9, "")),
     },
     "initial_state": {
         "load_position_m": Key("vec3", "load position, m (default: the reference's first point)",

@@ -214,6 +214,12 @@ class Mission:
         out.pop("source", None)
         out.pop("warnings", None)
         out.pop("yaml_text", None)
+        timing = out["reference"].get("timing")
+        if isinstance(timing, dict):  # a shaped timing's keys (issue 18)
+            timing.pop("swing_mode", None)  # the loader's resolved mode: derived, not a key
+            for name in ("shaper", "swing_frequency_radps", "swing_damping_ratio"):
+                if timing.get(name) is None:  # absent: the JSON of other timings as before
+                    timing.pop(name, None)
         return out
 
     def with_values(self, values: Mapping[str, Any]) -> Mission:

@@ -222,6 +222,7 @@ class _Validator:
                        cable=cable, environment=environment, sensors=sensors)
         for _text, check in OTHER_CHECKS:
             check(draft)
+        reference = draft.reference  # a shaped timing with its swing mode resolved
         draft.duration_s()
         warnings = tuple(_one_line(w) for _text, warn in WARNINGS for w in warn(draft))
         return Mission(

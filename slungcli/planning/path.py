@@ -4,6 +4,7 @@ acceleration of the load at any time (`plan_path`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -11,8 +12,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from slungcli.planning.reference import PathReference
+from slungcli.planning.shaping import Shaper, design
 from slungcli.planning.spline import VERTICAL_TOLERANCE_M, Spline, fit_spline
-from slungcli.planning.timing import MIN_JERK_SAMPLES, min_jerk
+from slungcli.planning.timing import MIN_JERK_SAMPLES, min_jerk, shaped_min_jerk
 
 if TYPE_CHECKING:  # annotations only: the planner imports nothing of mission validation
     from slungcli.mission.types import Vehicle
@@ -35,6 +37,10 @@ class Trajectory:
     duration_s: float
     speed_mps: float  # constant-speed: ds/dt
     safety_points_m: np.ndarray  # (k, 3)
+    # shaped: the smooth profile's own duration and the shaper its s(t) is convolved with
+    base_duration_s: float = 0.0
+    shaper: Shaper | None = None
+    shaper_source: str = ""  # where the shaper's mode came from (SwingMode.source)
 
     @property
     def plane_points(self) -> np.ndarray:
@@ -47,6 +53,11 @@ class Trajectory:
             s = np.where(moving, self.speed_mps * np.clip(t, 0.0, None), self.length_s_m)
             ds = np.where(moving & (t >= 0.0), self.speed_mps, 0.0)
             return s, ds, np.zeros_like(t)
+        if self.profile == "shaped":
+            s, ds, d2s = shaped_min_jerk(t, self.length_s_m, self.base_duration_s,
+                                         self.shaper.amplitudes, self.shaper.times_s)
+            # sum A_i is 1 to an ulp: at rest after the end, the path's end exactly
+            return np.where(t >= self.duration_s, self.length_s_m, s), ds, d2s
         sigma, dsigma, d2sigma = min_jerk(t / self.duration_s)
         T = self.duration_s
         return (self.length_s_m * sigma, self.length_s_m * dsigma / T,
@@ -111,9 +122,29 @@ def plan_path(reference: PathReference, vehicle: Vehicle | None = None) -> Traje
     traj = Trajectory(start, final, direction, vertical, spline, timing.profile, length_s,
                       duration_s=length_s / timing.speed_mps, speed_mps=timing.speed_mps,
                       safety_points_m=safety_points)
-    if timing.profile == "smooth":
+    if timing.profile in ("smooth", "shaped"):
         traj = _smooth_duration(traj, timing.speed_mps, float(timing.max_accel_mps2))
+    if timing.profile == "shaped":
+        traj = _shaped(traj, timing)
     return traj
+
+
+def _shaped(smooth: Trajectory, timing) -> Trajectory:
+    """The smooth timing convolved with the shaper for the timing's swing mode: longer by the
+    shaper's span (ZV half a damped period, ZVD and EI one)."""
+    mode = timing.swing_mode
+    if mode is None:
+        if timing.swing_frequency_radps is None:
+            raise ValueError("a shaped timing needs its swing mode: swing_frequency_radps, or "
+                             "a mission loaded by slungcli.mission (which finds it)")
+        from slungcli.planning.reference import SwingMode
+
+        mode = SwingMode(timing.swing_frequency_radps, timing.swing_damping_ratio or 0.0,
+                         "mission", "mission")
+    shaper = design(timing.shaper or "zvd", mode.frequency_radps, mode.damping_ratio)
+    return dataclasses.replace(smooth, profile="shaped", base_duration_s=smooth.duration_s,
+                               duration_s=smooth.duration_s + shaper.span_s, shaper=shaper,
+                               shaper_source=mode.source)
 
 
 def _smooth_duration(traj: Trajectory, max_speed: float, max_accel: float) -> Trajectory:

@@ -10,10 +10,33 @@ Vec3 = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
+class SwingMode:
+    """The mode a shaped timing is designed for, and where each number came from."""
+
+    frequency_radps: float  # natural frequency w_n
+    damping_ratio: float
+    frequency_from: str  # "mission" (the key) | "hover check" (slung check at the final point)
+    damping_from: str
+
+    @property
+    def source(self) -> str:
+        if self.frequency_from == self.damping_from:
+            return self.frequency_from
+        return f"frequency: {self.frequency_from}, damping: {self.damping_from}"
+
+
+@dataclass(frozen=True)
 class Timing:
-    profile: str  # "constant-speed" | "smooth"
-    speed_mps: float  # constant-speed: horizontal speed; smooth: maximum speed along the path
-    max_accel_mps2: float | None = None  # smooth only
+    profile: str  # "constant-speed" | "smooth" | "shaped"
+    speed_mps: float  # constant-speed: horizontal speed; smooth, shaped: the smooth profile's max
+    max_accel_mps2: float | None = None  # smooth and shaped only
+    # shaped only (issue 18): the shaper and the mode it cancels, as the mission gives them
+    shaper: str | None = None  # zv | zvd | ei (the loader fills in zvd)
+    swing_frequency_radps: float | None = None  # absent: the closed loop's swing mode
+    swing_damping_ratio: float | None = None
+    # the mode used, filled in by the loader (the keys, or slung check's hover check at the
+    # final point where they are absent); not part of the resolved mission's JSON
+    swing_mode: SwingMode | None = None
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,9 @@ def plan_table(mission: Mission, summary: PlanSummary) -> Table:
             table.add_row(f"  segment {i}: s in [{seg['s_start']:.3f}, {seg['s_end']:.3f}]",
                           f"a={a:.6g}  b={b:.6g}  c={c:.6g}  d={d:.6g}")
         table.add_row("timing", traj.profile)
+        if traj.shaper is not None:
+            for label, value in shaper_rows(traj):
+                table.add_row(label, value)
     else:
         label = "hover point [m]" if summary.kind == "hover" else "waypoints [m]"
         table.add_row(label, "  ".join(
@@ -80,6 +83,23 @@ def plan_table(mission: Mission, summary: PlanSummary) -> Table:
         table.caption = ("step reference: the controller shapes the motion, so the quasi-static "
                          "demands are those at rest; `slung sim` shows the real ones")
     return table
+
+
+def shaper_rows(traj) -> list[tuple[str, str]]:
+    """The shaped timing's rows: the shaper, its impulses, the swing mode and where it came
+    from, and the smooth profile it shapes."""
+    sh = traj.shaper
+    source = {"hover check": "the closed loop's swing mode at the final point (slung check)",
+              "mission": "reference.timing keys"}.get(traj.shaper_source, traj.shaper_source)
+    return [
+        ("  shaper", f"{sh.name.upper()}: {len(sh.amplitudes)} impulses, + {sh.span_s:.3f} s"),
+        ("  impulses: A at t (s)", "  ".join(
+            f"{a:.4f} at {t:.3f}" for a, t in zip(sh.amplitudes, sh.times_s, strict=True))),
+        ("  swing mode", f"{sh.frequency_radps:.4g} rad/s, damping ratio "
+                         f"{sh.damping_ratio:.3g} (damped period {sh.damped_period_s:.3f} s)"),
+        ("  swing mode from", source),
+        ("  smooth profile duration", _num(traj.base_duration_s, ".2f", "s")),
+    ]
 
 
 COLUMNS = ("t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "ax_mps2", "ay_mps2",

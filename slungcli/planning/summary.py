@@ -51,6 +51,13 @@ class PlanSummary:
             out["spline"] = {"kind": self.trajectory.spline.kind,
                              "segments": self.trajectory.spline.segments_json()}
             out["timing"] = {"profile": self.trajectory.profile}
+            sh = self.trajectory.shaper
+            if sh is not None:  # shaped (issue 18)
+                out["timing"]["smooth_duration_s"] = self.trajectory.base_duration_s
+                out["timing"]["shaper"] = {
+                    "name": sh.name, "amplitudes": list(sh.amplitudes),
+                    "times_s": list(sh.times_s), "frequency_radps": sh.frequency_radps,
+                    "damping_ratio": sh.damping_ratio, "source": self.trajectory.shaper_source}
             out["safety_points_m"] = self.trajectory.safety_points_m.tolist()
         else:
             out["points_m"] = self.points_m.tolist()

@@ -209,7 +209,19 @@ class _Setup:
             "status": status,
             "reference_kind": mission.reference.kind,
             **self.stability,
+            **self._shaper_metadata(),
         }
+
+    def _shaper_metadata(self) -> dict[str, str]:
+        """A shaped timing's shaper (issue 18): which, for what mode, the mode from where."""
+        sh = None if self.traj is None else self.traj.shaper
+        if sh is None:
+            return {}
+        return {"shaper": sh.name, "shaper_frequency_radps": repr(float(sh.frequency_radps)),
+                "shaper_damping_ratio": repr(float(sh.damping_ratio)),
+                "shaper_source": self.traj.shaper_source,
+                "shaper_times_s": json.dumps([float(t) for t in sh.times_s]),
+                "shaper_amplitudes": json.dumps([float(a) for a in sh.amplitudes])}
 
     def record(self, k0: int, log_x: np.ndarray, log_u: np.ndarray, log_ref: np.ndarray,
                log_phase: np.ndarray, log_tension: np.ndarray, log_extremes: np.ndarray,
