@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -12,9 +13,13 @@ from slungcli.cli.common import (
     MissionArg,
     ScenarioOpt,
     app,
+    check_folder,
     console,
+    fail,
     flush_warnings,
     load_mission,
+    stderr,
+    write_atomic,
 )
 from slungcli.cli.textsafe import safe_markup
 
@@ -27,12 +32,25 @@ def check(
     mission: MissionArg = None,
     scenario: ScenarioOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+    along_path: Annotated[bool, typer.Option(
+        "--along-path", help="Linearise at samples of the planned path instead (trim at the "
+        "reference's acceleration, frozen time): the largest real part and the swing mode "
+        "along it; exit 1 when any sample is unstable.")] = False,
+    samples: Annotated[int | None, typer.Option(
+        help="--along-path: samples of the reference, its ends included [default: 25].",
+        show_default=False)] = None,
+    plot: Annotated[Path | None, typer.Option(
+        help="--along-path: draw the largest real part and the swing mode against time to "
+        "this PNG.", show_default=False)] = None,
 ) -> None:
     """Linearise the closed loop at hover about the final point: eigenvalues, swing mode, verdict.
 
     Exit 0 when every mode is stable, 1 when any is not.
     """
     m = load_mission(mission, scenario)
+    if along_path or samples is not None or plot is not None:
+        _along_path(m, along_path, samples, plot, as_json)
+        return
     from slungcli.sim import stability
 
     report = stability.check_hover(m)
@@ -145,3 +163,85 @@ def _flight_json(report) -> dict:
     if report.left_out:
         doc["leaves_out"] = list(report.left_out)
     return doc
+
+
+# -- slung check --along-path (issue 18) ------------------------------------------------------
+
+MAX_PATH_SAMPLES = 1000
+
+
+def _along_path(m, along_path: bool, samples: int | None, plot: Path | None,
+                as_json: bool) -> None:
+    """The loop linearised along the planned path: a table (or JSON), a warning for each span
+    of unstable samples, the figure; exit 1 when any sample is unstable."""
+    from slungcli.sim import stability_path
+
+    if not along_path:
+        fail("--samples and --plot go with --along-path")
+    if m.reference.kind != "path":
+        fail(f"--along-path: a '{m.reference.kind}' mission has no planned path (a path "
+             f"reference only; `slung check` linearises at hover)")
+    n = stability_path.DEFAULT_SAMPLES if samples is None else samples
+    if not 2 <= n <= MAX_PATH_SAMPLES:
+        fail(f"--samples: must be 2 .. {MAX_PATH_SAMPLES}, got {n}")
+    if plot is not None:
+        if plot.suffix.lower() != ".png":
+            fail(f"{plot}: --plot must end in .png")
+        check_folder(plot)
+    report = stability_path.check_along_path(m, n)
+    png = None if plot is None else stability_path.along_path_figure_png(m.name, report)
+    flush_warnings()
+    spans = report.unstable_spans_s
+    warnings = []
+    for lo, hi in spans:
+        worst = max(p.max_real_part for p in report.points if lo <= p.t_s <= hi)
+        warnings.append(f"warning: the frozen-time linearisation is unstable at t = {lo:.3g}"
+                        + (f" .. {hi:.3g}" if hi > lo else "") + f" s (largest real part "
+                        f"{worst:+.3g} 1/s): a fast plan flies far from hover there; fly it "
+                        f"(`slung sim`) to see whether it diverges")
+    if as_json:
+        doc = {"mission": m.name, "stable": report.stable, "duration_s": report.duration_s,
+               "unstable_spans_s": [list(s) for s in spans], "leaves_out": list(report.left_out),
+               "points": [{"t_s": p.t_s, "speed_mps": p.speed_mps, "accel_mps2": p.accel_mps2,
+                           "cable_angle_deg": p.cable_angle_deg, "tilt_deg": p.tilt_deg,
+                           "max_real_part_per_s": p.max_real_part, "stable": p.stable,
+                           "swing_frequency_radps": p.swing_mode.frequency_radps,
+                           "swing_damping_ratio": p.swing_mode.damping_ratio}
+                          for p in report.points]}
+        print(json.dumps(doc, indent=2, allow_nan=False))
+        for line in warnings:
+            stderr(line)
+    else:
+        from rich.table import Table
+
+        table = Table(title=f"slung check --along-path: {safe_markup(m.name)}, "
+                      f"{m.reference.timing.profile} timing, {report.duration_s:.2f} s, "
+                      f"{n} samples", title_justify="left")
+        for col in ("t (s)", "speed (m/s)", "accel (m/s^2)", "cable angle (deg)",
+                    "largest Re (1/s)", "swing (rad/s)", "swing damping"):
+            table.add_column(col, justify="right")
+        for p in report.points:
+            table.add_row(f"{p.t_s:.3f}", f"{p.speed_mps:.3f}", f"{p.accel_mps2:.3f}",
+                          f"{p.cable_angle_deg:.2f}", f"{p.max_real_part:+.4f}",
+                          f"{p.swing_mode.frequency_radps:.3f}",
+                          f"{p.swing_mode.damping_ratio:.3f}",
+                          style=None if p.stable else "red")
+        table.caption = ("each sample: the loop frozen at the reference's velocity and "
+                         "acceleration, linearised about its trim (the hover check's 15 "
+                         "coordinates)")
+        out = console()
+        out.print(table)
+        if report.left_out:
+            out.print("leaves out: " + ", ".join(safe_markup(t) for t in report.left_out))
+        for line in warnings:
+            out.print(safe_markup(line), style="yellow")
+        worst = max(report.points, key=lambda p: p.max_real_part)
+        out.print(f"verdict: [bold]{'STABLE' if report.stable else 'UNSTABLE'}[/bold] along "
+                  f"the path (largest real part {worst.max_real_part:+.4g} 1/s at t = "
+                  f"{worst.t_s:.3g} s)")
+    if plot is not None:
+        write_atomic(plot, png)
+        if not as_json:
+            stderr(f"wrote {plot}")
+    if not report.stable:
+        raise typer.Exit(EXIT_FAILED)
