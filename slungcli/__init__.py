@@ -31,6 +31,7 @@ _LAZY = {
     "read_log": "slungcli.api.runs",
     "Run": "slungcli.api.runs",
     "analyze": "slungcli.api.analyses",
+    "fastest": "slungcli.api.fastest",
     "Analysis": "slungcli.api.analyses",
     "Mission": "slungcli.mission",
     "MissionError": "slungcli.mission",

@@ -52,7 +52,26 @@ def plan(
         help=f"Sample rate of --output, Hz [default: {DEFAULT_PLAN_RATE_HZ:g}].",
         show_default=False)] = None,
     plot: Annotated[Path | None, typer.Option(
-        help="Draw the 3D path and the time profiles to this PNG.", show_default=False)] = None,
+        help="Draw the 3D path and the time profiles to this PNG (with --fastest: flight time "
+        "against each limited metric).", show_default=False)] = None,
+    fastest: Annotated[bool, typer.Option(
+        "--fastest", help="Find the shortest timing of the path whose closed-loop flight "
+        "meets every --limit (default: the mission's criteria): the timing scaled in time, "
+        "each candidate flown; -o writes the mission with it (.yaml). Exit 1 when none "
+        "does.")] = False,
+    limit: Annotated[list[str] | None, typer.Option(
+        "--limit", help="--fastest: METRIC=VALUE (a `slung analyze --list-metrics` name; max, "
+        "or min for a min_ metric), METRIC<=VALUE or METRIC>=VALUE; repeatable.",
+        show_default=False)] = None,
+    profile: Annotated[str | None, typer.Option(
+        help="--fastest: smooth or shaped [default: both, the faster wins].",
+        show_default=False)] = None,
+    seeds: Annotated[str | None, typer.Option(
+        help="--fastest: seeds that must each meet the limits, e.g. 0-9 or 1,4 [default: the "
+        "mission's].", show_default=False)] = None,
+    jobs: Annotated[int | None, typer.Option(
+        "-j", "--jobs", help="--fastest: worker processes [default: 2, or 1 on one core].",
+        show_default=False)] = None,
 ) -> None:
     """Plan the load's reference: spline through the safety altitudes, timed (paper Sec. IV).
 
@@ -61,6 +80,17 @@ def plan(
     largest steady swing angle atan(|a_h| / (g + a_z)) along the trajectory.
     """
     m = load_mission(mission, scenario)
+    if fastest:
+        if rate is not None:
+            fail("--rate: --fastest writes a mission, not a sampled reference")
+        from slungcli.cli.plan_fastest import run_fastest
+
+        run_fastest(m, limit, profile, seeds, jobs, output, plot, as_json)
+        return
+    for name, given in (("--limit", limit), ("--profile", profile), ("--seeds", seeds),
+                        ("-j", jobs)):
+        if given is not None:
+            fail(f"{name} goes with --fastest")
     if output is not None:
         if output.suffix.lower() not in (".csv", ".json"):
             fail(f"{output}: --output must end in .csv or .json")
