@@ -5,7 +5,8 @@ Runs bench_sim.py (the `slung sim` process, the kernel against its Python refere
 hover, the log of the real run, where the time goes), bench_log.py (the log encoder on a
 synthetic record, the memory of long flights), the scenario-3 log's size and what it is made of,
 `slung --help`, bench_analyze.py (`slung analyze`, its memory on a 3600 s log) and
-bench_sweep.py (`slung sweep`: 1000 runs of scenario 3 with -j 2, mode check, Dask, memory).
+bench_sweep.py (`slung sweep`: 1000 runs of scenario 3 with -j 2, mode check, Dask, memory),
+bench_fastest.py (`slung plan --fastest` on scenario 3 with two limits).
 Always exits 0: a missed target is a figure to act on, not a broken build. About four minutes
 on the 2-core machine (the sweep's 1000 runs are two and a half of them); figures are best of
 N or medians (N is in each name) and are pessimistic when other jobs load the machine (the
@@ -30,6 +31,7 @@ sys.path.insert(0, str(BENCH))
 sys.path.insert(0, str(BENCH.parent))
 
 import bench_analyze  # noqa: E402  (bench/ is not a package)
+import bench_fastest  # noqa: E402
 import bench_flight  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_sweep  # noqa: E402
@@ -163,6 +165,8 @@ def main() -> int:
     figures.append(help_figure(5 if args.quick else 11))
     figures += bench_analyze.run(quick=args.quick)
     figures += bench_sweep.run(quick=args.quick)
+    print("== slung plan --fastest (bench_fastest.py)")
+    figures += bench_fastest.figures(1 if args.quick else 2)
     print(f"\n(done in {time.perf_counter() - t0:.0f} s; {load_text()})")
     print_table(figures)
     return 0

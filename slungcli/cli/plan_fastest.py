@@ -24,6 +24,7 @@ def run_fastest(m, limits: list[str] | None, profile: str | None, seeds: str | N
                 jobs: int | None, output: Path | None, plot: Path | None,
                 as_json: bool) -> None:
     from slungcli.sweep import fastest as search
+    from slungcli.sweep import fastest_outputs as outputs
 
     if output is not None:
         if output.suffix.lower() not in (".yaml", ".yml"):
@@ -45,10 +46,10 @@ def run_fastest(m, limits: list[str] | None, profile: str | None, seeds: str | N
         fail(str(exc))
     files = []
     if output is not None:
-        files.append((output, search.written_mission_yaml(chosen, report).encode()))
+        files.append((output, outputs.written_mission_yaml(chosen, report).encode()))
     if plot is not None:
-        extra = [search.own_timing_candidate(m, report.limits)]
-        files.append((plot, search.fastest_figure_png(m.name, report, extra)))
+        extra = [outputs.own_timing_candidate(m, report.limits)]
+        files.append((plot, outputs.fastest_figure_png(m.name, report, extra)))
     flush_warnings()
     if as_json:
         print(json.dumps({"mission": m.name, **report.to_json()}, indent=2, allow_nan=False,
