@@ -13,6 +13,7 @@ import slungcli as slung
 from slungcli.mission import MissionError
 from slungcli.planning import shaping
 from slungcli.planning.path import plan_path
+from slungcli.sim.shaped_mode import resolved
 
 FAST = {"reference.timing.speed_mps": 2.0, "reference.timing.max_accel_mps2": 1.0}
 
@@ -31,7 +32,8 @@ def s3():
 
 def test_default_shaper_and_mode_come_from_the_hover_check(s3):
     m = s3.with_values(_timing("shaped"))
-    timing = m.reference.timing
+    assert m.reference.timing.swing_mode is None  # the loader cannot run the hover check
+    timing = resolved(m).reference.timing
     swing = slung.check(m).report.swing_mode
     assert timing.shaper == "zvd"
     assert timing.swing_mode.frequency_radps == swing.frequency_radps
@@ -41,15 +43,39 @@ def test_default_shaper_and_mode_come_from_the_hover_check(s3):
     # the resolved mission keeps the keys as written: a log's mission loads to the same plan
     doc = m.to_dict()["reference"]["timing"]
     assert doc == {"profile": "shaped", "speed_mps": 2.0, "max_accel_mps2": 1.0, "shaper": "zvd"}
-    assert slung.Mission.__eq__(m.with_values({}), m)
+    assert m.with_values({}) == m and resolved(m).digest() == m.digest()
+    # the default duration: the smooth profile's and 60 s (the shaper's span inside the margin)
+    smooth = s3.with_values(_timing("smooth"))
+    fresh = slung.Mission.with_values(m, {"sim.duration_s": None})
+    assert fresh.sim.duration_s == slung.plan(smooth).duration_s + 60.0
 
 
 def test_given_keys_are_used_and_named(s3):
     m = s3.with_values(_timing("shaped", shaper="zv", swing_frequency_radps=5.0))
-    mode = m.reference.timing.swing_mode
+    mode = resolved(m).reference.timing.swing_mode
     assert (mode.frequency_radps, mode.frequency_from, mode.damping_from) == (
         5.0, "mission", "hover check")
     assert mode.source == "frequency: mission, damping: hover check"
+
+
+def test_a_mode_no_shaper_fits_is_refused_when_planned(s3, tmp_path, call_slung):
+    """EI has no positive impulses at a damping ratio near 0.7 and above: given as keys, the loader
+    says so; from the hover check (a very damped swing), planning does, naming the key."""
+    import yaml
+
+    with pytest.raises(MissionError, match="no extra-insensitive") as info:
+        s3.with_values(_timing("shaped", shaper="ei", swing_frequency_radps=6.0,
+                               swing_damping_ratio=0.8))
+    assert info.value.key == "reference.timing.shaper"
+    damped = s3.with_values({**_timing("shaped", shaper="ei"), "controller.k_swing": -5.0})
+    zeta = slung.check(damped).report.swing_mode.damping_ratio
+    assert zeta > 0.9
+    with pytest.raises(MissionError, match="no extra-insensitive"):
+        slung.plan(damped)
+    path = tmp_path / "damped.yaml"
+    path.write_text(yaml.safe_dump(json.loads(damped.to_json())))
+    code, _, err = call_slung("plan", path)
+    assert code == 2 and "reference.timing.shaper" in err and err.count("\n") == 1, err
 
 
 @pytest.mark.parametrize(("profile", "key", "value", "match"), [
@@ -70,7 +96,7 @@ def test_bad_keys_name_the_key(s3, profile, key, value, match):
 
 def test_the_shaped_reference_is_the_smooth_one_convolved(s3):
     smooth = plan_path(s3.with_values(_timing("smooth")).reference)
-    m = s3.with_values(_timing("shaped"))
+    m = resolved(s3.with_values(_timing("shaped")))
     traj = plan_path(m.reference)
     sh = traj.shaper
     assert traj.base_duration_s == smooth.duration_s

@@ -120,8 +120,9 @@ class Trajectory:
 def plan(mission: Mission) -> Trajectory:
     """Plan the mission's reference, as `slung plan` does (paper Sec. IV): see `Trajectory`."""
     from slungcli.planning.summary import plan_mission
+    from slungcli.sim.shaped_mode import resolved
 
-    return Trajectory(mission, plan_mission(mission))
+    return Trajectory(mission, plan_mission(resolved(mission)))
 
 
 # ---------------------------------------------------------------------------------------------

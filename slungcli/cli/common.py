@@ -175,6 +175,11 @@ def load_mission(mission: Path | None, scenario: int | None) -> Mission:
     try:
         path = scenario_path(scenario) if scenario is not None else mission
         loaded = load_mission_file(path)
+        if getattr(loaded.reference, "timing", None) is not None and (
+                loaded.reference.timing.profile == "shaped"):
+            from slungcli.sim.shaped_mode import resolved
+
+            loaded = resolved(loaded)  # the hover check's swing mode, where the keys leave it
     except MissionError as exc:
         fail(str(exc))
     warn_mission(loaded)

@@ -40,8 +40,15 @@ def default_duration_s(reference: Reference, vehicle: Vehicle) -> float:
         return 60.0
     # the planner knows a path's duration (a smooth timing's depends on the spline); the planner
     # imports nothing of mission validation, so this import makes no cycle
+    import dataclasses
+
     from slungcli.planning.path import plan_path
 
+    if reference.timing.profile == "shaped":
+        # the smooth profile's duration: the shaper's span (at most one swing period) is inside
+        # the margin, and its swing mode may be the hover check's, which a loader cannot find
+        reference = dataclasses.replace(reference, timing=dataclasses.replace(
+            reference.timing, profile="smooth", swing_mode=None))
     return plan_path(reference, vehicle).duration_s + 60.0
 
 
@@ -160,55 +167,32 @@ def _check_shaper_keys(d: _Draft) -> None:
 
 
 def resolve_shaped_timing(d: _Draft) -> None:
-    """A shaped timing's shaper (absent: zvd) and swing mode: the keys, or where they are absent
-    the swing mode of the closed loop at the final point (slung check's hover check), the mode
-    the controller's swing damping gives (not sqrt(g/l)). Sets d.reference's timing."""
+    """A shaped timing's shaper (absent: zvd), and its swing mode when both keys give it (the
+    shaper checked against it). Where a key is absent, the mode is the closed loop's at the final
+    point, which the simulator's hover check finds when the mission is planned
+    (sim/shaped_mode.py: the mission layer imports nothing of the simulator)."""
     import dataclasses
 
     ref = d.reference
     if not isinstance(ref, PathReference) or ref.timing.profile != "shaped":
         return
     timing = ref.timing
-    w, zeta = timing.swing_frequency_radps, timing.swing_damping_ratio
-    w_from = zeta_from = "mission"
-    if w is None or zeta is None:
-        swing = _hover_swing_mode(d)
-        if w is None:
-            w, w_from = swing.frequency_radps, "hover check"
-        if zeta is None:
-            zeta, zeta_from = swing.damping_ratio, "hover check"
-        if not (w > 0.0 and 0.0 <= zeta < 1.0):
-            key = "swing_frequency_radps" if w_from != "mission" else "swing_damping_ratio"
-            raise d.fail(f"reference.timing.{key}", f"absent, and the closed loop's swing mode "
-                         f"at the final point (slung check) is no damped oscillation "
-                         f"({swing.frequency_radps:.4g} rad/s, damping ratio "
-                         f"{swing.damping_ratio:.3g}): give swing_frequency_radps and "
-                         f"swing_damping_ratio")
     shaper = timing.shaper or "zvd"
-    from slungcli.planning.shaping import design
+    w, zeta = timing.swing_frequency_radps, timing.swing_damping_ratio
+    mode = None
+    if w is not None and zeta is not None:
+        from slungcli.planning.shaping import design
 
-    try:
-        design(shaper, w, zeta)
-    except ValueError as exc:
-        raise d.fail("reference.timing.shaper", f"{exc} (swing mode {w:.4g} rad/s, damping "
-                     f"ratio {zeta:.3g})") from None
-    from slungcli.planning.reference import SwingMode
+        try:
+            design(shaper, w, zeta)
+        except ValueError as exc:
+            raise d.fail("reference.timing.shaper", f"{exc} (swing mode {w:.4g} rad/s, damping "
+                         f"ratio {zeta:.3g})") from None
+        from slungcli.planning.reference import SwingMode
 
-    mode = SwingMode(float(w), float(zeta), w_from, zeta_from)
+        mode = SwingMode(float(w), float(zeta), "mission", "mission")
     d.reference = dataclasses.replace(ref, timing=dataclasses.replace(
         timing, shaper=shaper, swing_mode=mode))
-
-
-def _hover_swing_mode(d: _Draft):
-    """The swing mode of slung check's hover check, on the mission as parsed so far."""
-    from slungcli.mission.types import Mission, SimSettings
-    from slungcli.sim.stability import check_hover
-
-    sim = {**d.sim, "duration_s": d.sim["dt_s"]}  # the check reads no duration
-    mission = Mission(name=d.name, vehicle=d.vehicle, controller=d.controller,
-                      reference=d.reference, initial_state=d.initial, sim=SimSettings(**sim),
-                      cable=d.cable, environment=d.environment, sensors=d.sensors)
-    return check_hover(mission).swing_mode
 
 
 def _check_path_duration(d: _Draft) -> None:
@@ -452,8 +436,9 @@ OTHER_CHECKS: tuple[Check, ...] = (  # in the order they run
     ("with `environment.ground_altitude_m`: the initial load and quadrotor (p_l - l r) and every "
      "reference point (hover point, waypoints, path start, safety altitudes, final) above the "
      "ground", _check_ground),
-    ("a `shaped` timing's swing mode: the keys, or the closed loop's at the final point (`slung "
-     "check`), a damped oscillation the shaper can be designed for", resolve_shaped_timing),
+    ("a `shaped` timing whose `swing_frequency_radps` and `swing_damping_ratio` are given: a "
+     "mode its shaper can be designed for (where they are absent, the closed loop's swing mode "
+     "at the final point is checked when the mission is planned)", resolve_shaped_timing),
     (f"`sim.duration_s` (given, or the default) is at least one step and at most "
      f"{_fmt_num(MAX_STEPS)} steps of `sim.dt_s`", _check_steps),
     (f"`sim.duration_s` * `sim.log_rate_hz` is at most {_fmt_num(MAX_LOG_SAMPLES)} log samples",

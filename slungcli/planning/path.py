@@ -136,7 +136,8 @@ def _shaped(smooth: Trajectory, timing) -> Trajectory:
     if mode is None:
         if timing.swing_frequency_radps is None:
             raise ValueError("a shaped timing needs its swing mode: swing_frequency_radps, or "
-                             "a mission loaded by slungcli.mission (which finds it)")
+                             "the mission resolved by slungcli.sim.shaped_mode.resolved (which "
+                             "finds it with the hover check)")
         from slungcli.planning.reference import SwingMode
 
         mode = SwingMode(timing.swing_frequency_radps, timing.swing_damping_ratio or 0.0,

@@ -131,11 +131,14 @@ def _ei_unit(zeta: float, v: float) -> tuple[tuple[float, float, float], float, 
                          lo.real, lo.imag, hi.real, hi.imag])
 
     steps = max(1, math.ceil(zeta / EI_ZETA_STEP))
-    for z in np.linspace(0.0, zeta, steps + 1)[1:]:
-        x = least_squares(equations, x, args=(float(z),), method="lm", xtol=1e-15, ftol=1e-15,
-                          gtol=1e-15, max_nfev=2000).x
-    ok = (np.abs(equations(x, zeta)).max() < 1e-12 and np.all(x[0:3] > 0)
-          and 0 < x[3] < x[4] and x[5] < 1.0 < x[6])
+    # where no solution exists (high damping) the iterates may wander far: the result is
+    # checked below, so overflow on the way is no error
+    with np.errstate(over="ignore", invalid="ignore"):
+        for z in np.linspace(0.0, zeta, steps + 1)[1:]:
+            x = least_squares(equations, x, args=(float(z),), method="lm", xtol=1e-15,
+                              ftol=1e-15, gtol=1e-15, max_nfev=2000).x
+        ok = (np.all(np.isfinite(x)) and np.abs(equations(x, zeta)).max() < 1e-12
+              and np.all(x[0:3] > 0) and 0 < x[3] < x[4] and x[5] < 1.0 < x[6])
     if not ok:
         raise ValueError(f"no extra-insensitive shaper with positive impulses for damping "
                          f"ratio {zeta:g} (use zv or zvd)")

@@ -78,8 +78,10 @@ def _reference_setup(mission: Mission):
     names, the path (for the scene) and its marks, the planned trajectory (None unless a path).
 
     A path's table (one row per step) is made chunk by chunk (`_table_rows`), so that its memory
-    does not grow with the flight time."""
-    ref = mission.reference
+    does not grow with the flight time. A shaped timing's swing mode is resolved first."""
+    from slungcli.sim.shaped_mode import resolved
+
+    ref = resolved(mission, _check_hover).reference
     if isinstance(ref, HoverReference):
         table = np.zeros((1, 9))
         table[0, :3] = ref.position_m
@@ -170,6 +172,9 @@ class _Setup:
             self.events.append(Event(0.0, "warning", msg, "initial_state"))
         (self.mode, self.table, self.phase_names, self.path_pts, self.marks,
          self.traj) = _reference_setup(mission)
+        from slungcli.sim.shaped_mode import resolved
+
+        self.planned_reference = resolved(mission, _check_hover).reference
         self.tolerances = np.zeros(3)
         if isinstance(mission.reference, WaypointsReference):
             self.tolerances[T_ARRIVAL] = mission.reference.arrival_tolerance_m
@@ -186,7 +191,9 @@ class _Setup:
         written to: a path's rows are shared by the runs that fly the same path)."""
         if self.traj is None:
             return self.table
-        return _kept(_PATH_ROWS, PATH_ROWS_CHUNKS, (self.mission.reference, self.dt, start, end),
+        # keyed by the planned reference (a shaped timing's resolved mode included)
+        key = (self.planned_reference, self.dt, start, end)
+        return _kept(_PATH_ROWS, PATH_ROWS_CHUNKS, key,
                      lambda: _path_rows(self.traj, self.dt, start, end))
 
     def metadata(self, status: str, simulated_s: float, warnings: tuple[str, ...] = ()

@@ -161,8 +161,9 @@ def check_along_path(mission: Mission, samples: int = DEFAULT_SAMPLES) -> PathCh
     included (a path mission only)."""
     from slungcli.planning.path import plan_path
     from slungcli.sim import stability_flight
+    from slungcli.sim.shaped_mode import resolved
 
-    traj = plan_path(mission.reference, mission.vehicle)
+    traj = plan_path(resolved(mission).reference, mission.vehicle)
     times = np.linspace(0.0, traj.duration_s, samples)
     pos, vel, acc = traj.evaluate(times)
     points = []

@@ -195,8 +195,9 @@ def _base_timing(mission: Mission, profile: str) -> tuple[float, float, dict[str
     and acceleration; for a constant-speed mission, its speed with the acceleration that binds
     at the same time as it (the minimum-jerk shape limited by both at once)."""
     from slungcli.planning.summary import plan_mission
+    from slungcli.sim.shaped_mode import resolved
 
-    timing = mission.reference.timing
+    timing = resolved(mission).reference.timing
     extra: dict[str, Any] = {}
     if profile == "shaped":
         if timing.profile == "shaped":
@@ -206,7 +207,7 @@ def _base_timing(mission: Mission, profile: str) -> tuple[float, float, dict[str
         else:
             probe = mission.with_values(_keys("shaped", timing.speed_mps,
                                               timing.max_accel_mps2 or 1.0, {}))
-            mode = probe.reference.timing.swing_mode
+            mode = resolved(probe).reference.timing.swing_mode
             extra = {"shaper": "zvd", "swing_frequency_radps": mode.frequency_radps,
                      "swing_damping_ratio": mode.damping_ratio}
     if timing.max_accel_mps2 is not None:
@@ -324,7 +325,9 @@ def fastest(mission: Mission, limits: Sequence[Limit] | Mapping[str, Any] | None
     if not seeds:
         raise FastestError("--seeds: no seeds")
     from slungcli.planning.path import plan_path
+    from slungcli.sim.shaped_mode import resolved
 
+    mission = resolved(mission)  # a shaped timing's swing mode, where its keys leave it out
     own = plan_path(mission.reference, mission.vehicle).duration_s
     margin = mission.sim.duration_s - own
     if margin <= 0:
