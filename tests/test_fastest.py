@@ -141,3 +141,23 @@ def test_written_mission_is_the_candidate(tmp_path: Path):
     path.write_text(text)
     assert slung.load_mission(path).digest() == chosen.digest()
     assert yaml.safe_load(text)["reference"]["timing"]["profile"] == "smooth"
+
+
+def test_shipped_fast_delivery_is_the_fastest_shaped_timing_within_5_deg(run_slung,
+                                                                          tmp_path: Path):
+    """missions/fast-delivery.yaml: its shaped timing flown by the real commands keeps the
+    swing within 5 deg and passes its criteria; 3 % shorter, the swing goes past 5 deg."""
+    path = Path(__file__).parents[1] / "missions" / "fast-delivery.yaml"
+    code, _, err = run_slung("sim", path, "-o", tmp_path / "fd.mcap", "--quiet")
+    assert code == 0, err
+    code, out, err = run_slung("analyze", tmp_path / "fd.mcap")
+    assert code == 0 and "PASS" in out, out[-2000:] + err
+    m = slung.load_mission(path)
+    assert m.reference.timing.profile == "shaped" and m.reference.timing.shaper == "zvd"
+    # the mode written out is the hover check's (slung check at the final point)
+    swing = slung.check(m).report.swing_mode
+    assert m.reference.timing.swing_frequency_radps == swing.frequency_radps
+    assert m.reference.timing.swing_damping_ratio == swing.damping_ratio
+    status, values = _metrics(_shorter(m, 0.03), m.sim.seed, ["swing.peak_deg"])
+    assert status == "ok" and values["swing.peak_deg"] > 5.0
+    assert slung.plan(m).duration_s < 180.28 / 10  # the paper's constant-speed plan: 180.28 s
