@@ -409,7 +409,8 @@ def _report(mission: Mission, searches: list[_Profile], limits, seeds, margin, o
             binding = (min(broken, key=broken.get) if broken else faster.failing[0])
         met = True
     else:
-        chosen = max(everything, key=lambda k: (min(k.margins.values()), -k.duration_s))
+        # the closest: the largest binding margin (a failed run has none), then the shortest
+        chosen = max(everything, key=lambda k: (k.margin, -k.duration_s))
         faster = None
         binding = min(chosen.margins, key=chosen.margins.get)
         met = False
