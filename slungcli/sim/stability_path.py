@@ -13,8 +13,9 @@ of the loop, at any tilt, not of the chart's scaling). Frozen time is a heuristi
 stable at every frozen instant can still be unstable along a fast trajectory, and one unstable
 at an instant need not diverge in flight; the warning says where to look.
 
-The paper's model only: rotors, a controller rate, a sensor delay and a controller model are
-left out here (the hover check has them), and said so.
+The paper's model only: rotors, a controller rate, a sensor delay, a controller model and drag
+(which, quadratic in airspeed, does have a linear term away from hover) are left out here, and
+said so.
 """
 
 from __future__ import annotations
@@ -184,6 +185,8 @@ def check_along_path(mission: Mission, samples: int = DEFAULT_SAMPLES) -> PathCh
                                 float(np.linalg.norm(acc[k])), max_re, swing,
                                 max_re < -STABLE_MARGIN, tilt, cable))
     left = list(stability_flight.left_out(mission))
+    if stability_flight.has_drag(mission):  # quadratic in airspeed: it has a linear term here
+        left.insert(0, "drag")
     if stability_flight.needs_flight_check(mission):
         left.insert(0, "rotors, controller rate, sensor delay and controller model (the paper's "
                     "continuous model is linearised; `slung check` has them at hover)")
