@@ -7,7 +7,8 @@ hover, where the time goes), bench_flight.py (every real-flight feature against 
 the reader against the mcap library; the memory of long flights), `slung --help`,
 bench_analyze.py (`slung analyze`, its memory on a 3600 s log) and bench_sweep.py (`slung
 sweep`: the cost per run on top of the kernel, 1000 runs of scenario 3 with -j 2, mode check,
-Dask, memory). Always exits 0: a missed target is a figure to act on, not a broken build. About
+Dask, memory), bench_fastest.py (`slung plan --fastest` on scenario 3 with two limits).
+Always exits 0: a missed target is a figure to act on, not a broken build. About
 five minutes on the 2-core machine (the sweep's 1000 runs are two and a half of them); --quick
 (fewer repeats, 100 sweep runs, no long-flight memory) about two. Figures are best of N or
 medians (N is in each name) and are pessimistic when other jobs load the machine: the load is
@@ -30,6 +31,7 @@ sys.path.insert(0, str(BENCH))
 sys.path.insert(0, str(BENCH.parent))
 
 import bench_analyze  # noqa: E402  (bench/ is not a package)
+import bench_fastest  # noqa: E402
 import bench_flight  # noqa: E402
 import bench_log  # noqa: E402
 import bench_sim  # noqa: E402
@@ -125,6 +127,8 @@ def main() -> int:
     figures += bench_analyze.run(quick=args.quick, memory=not args.quick)
     figures += bench_sweep.run(quick=args.quick)
     figures += library_shares(figures)
+    print("== slung plan --fastest (bench_fastest.py)")
+    figures += bench_fastest.figures(1 if args.quick else 2)
     print(f"\n(done in {time.perf_counter() - t0:.0f} s; {load_text()})")
     print_table(figures)
     return 0

@@ -40,8 +40,15 @@ def default_duration_s(reference: Reference, vehicle: Vehicle) -> float:
         return 60.0
     # the planner knows a path's duration (a smooth timing's depends on the spline); the planner
     # imports nothing of mission validation, so this import makes no cycle
+    import dataclasses
+
     from slungcli.planning.path import plan_path
 
+    if reference.timing.profile == "shaped":
+        # the smooth profile's duration: the shaper's span (at most one swing period) is inside
+        # the margin, and its swing mode may be the hover check's, which a loader cannot find
+        reference = dataclasses.replace(reference, timing=dataclasses.replace(
+            reference.timing, profile="smooth", swing_mode=None))
     return float(plan_path(reference, vehicle).duration_s) + 60.0
 
 
@@ -135,12 +142,57 @@ def _check_timing_keys(d: _Draft) -> None:
     ref = d.reference
     if not isinstance(ref, PathReference):
         return
-    if ref.timing.profile == "smooth" and ref.timing.max_accel_mps2 is None:
-        raise d.fail("reference.timing.max_accel_mps2", "missing: the smooth profile needs a "
-                     "maximum acceleration (and speed_mps as maximum speed)")
-    if ref.timing.profile == "constant-speed" and ref.timing.max_accel_mps2 is not None:
-        raise d.fail("reference.timing.max_accel_mps2", "only the smooth profile takes a "
-                     "maximum acceleration")
+    profile = ref.timing.profile
+    if profile in ("smooth", "shaped") and ref.timing.max_accel_mps2 is None:
+        raise d.fail("reference.timing.max_accel_mps2", f"missing: the {profile} profile needs "
+                     f"a maximum acceleration (and speed_mps as maximum speed)")
+    if profile == "constant-speed" and ref.timing.max_accel_mps2 is not None:
+        raise d.fail("reference.timing.max_accel_mps2", "only the smooth and shaped profiles "
+                     "take a maximum acceleration")
+    _check_shaper_keys(d)
+
+
+# -- shaped timing (issue 18) -----------------------------------------------------------------
+
+SHAPER_KEYS = ("shaper", "swing_frequency_radps", "swing_damping_ratio")
+
+
+def _check_shaper_keys(d: _Draft) -> None:
+    timing = d.reference.timing
+    if timing.profile == "shaped":
+        return
+    for name in SHAPER_KEYS:
+        if getattr(timing, name) is not None:
+            raise d.fail(f"reference.timing.{name}", "only the shaped profile takes a shaper")
+
+
+def resolve_shaped_timing(d: _Draft) -> None:
+    """A shaped timing's shaper (absent: zvd), and its swing mode when both keys give it (the
+    shaper checked against it). Where a key is absent, the mode is the closed loop's at the final
+    point, which the simulator's hover check finds when the mission is planned
+    (sim/shaped_mode.py: the mission layer imports nothing of the simulator)."""
+    import dataclasses
+
+    ref = d.reference
+    if not isinstance(ref, PathReference) or ref.timing.profile != "shaped":
+        return
+    timing = ref.timing
+    shaper = timing.shaper or "zvd"
+    w, zeta = timing.swing_frequency_radps, timing.swing_damping_ratio
+    mode = None
+    if w is not None and zeta is not None:
+        from slungcli.planning.shaping import design
+
+        try:
+            design(shaper, w, zeta)
+        except ValueError as exc:
+            raise d.fail("reference.timing.shaper", f"{exc} (swing mode {w:.4g} rad/s, damping "
+                         f"ratio {zeta:.3g})") from None
+        from slungcli.planning.reference import SwingMode
+
+        mode = SwingMode(float(w), float(zeta), "mission", "mission")
+    d.reference = dataclasses.replace(ref, timing=dataclasses.replace(
+        timing, shaper=shaper, swing_mode=mode))
 
 
 def _check_path_duration(d: _Draft) -> None:
@@ -385,7 +437,9 @@ OTHER_CHECKS: tuple[Check, ...] = (  # in the order they run
     ("one `safety_fractions` entry per safety altitude", _check_fraction_count),
     (f"a path's points (start, safety points, final) lie at least {_fmt_num(MIN_KNOT_GAP_M)} m "
      f"apart horizontally", _check_knot_spacing),
-    ("a `smooth` timing needs `max_accel_mps2`; `constant-speed` takes none", _check_timing_keys),
+    ("a `smooth` or `shaped` timing needs `max_accel_mps2`; `constant-speed` takes none; only "
+     "`shaped` takes `shaper`, `swing_frequency_radps`, `swing_damping_ratio`",
+     _check_timing_keys),
     (f"a path's length / `speed_mps` (the least its planned duration can be) is at most "
      f"{_fmt_num(MAX_STEPS)} steps of `sim.dt_s`", _check_path_duration),
     ("`sim.log_rate_hz` is at most the step rate 1 / `sim.dt_s` and divides it (a whole number "
@@ -406,6 +460,9 @@ OTHER_CHECKS: tuple[Check, ...] = (  # in the order they run
     ("with `environment.ground_altitude_m`: the initial load and quadrotor (p_l - l r) and every "
      "reference point (hover point, waypoints, path start, safety altitudes, final) above the "
      "ground", _check_ground),
+    ("a `shaped` timing whose `swing_frequency_radps` and `swing_damping_ratio` are given: a "
+     "mode its shaper can be designed for (where they are absent, the closed loop's swing mode "
+     "at the final point is checked when the mission is planned)", resolve_shaped_timing),
     (f"`sim.duration_s` (given, or the default) is at least one step and at most "
      f"{_fmt_num(MAX_STEPS)} steps of `sim.dt_s`", _check_steps),
     (f"`sim.duration_s` * `sim.log_rate_hz` is at most {_fmt_num(MAX_LOG_SAMPLES)} log samples",
