@@ -886,6 +886,9 @@ def test_every_other_check_is_enforced(mission_dict) -> None:
         "_check_load_drag": [("set", "vehicle.drag", {"load_area_m2": 0.01})],
         "_check_turbulence": [("set", "environment", {"wind": {"turbulence": {}}})],
         "_check_ground": [("set", "environment", {"ground_altitude_m": 0.5})],
+        # issue 19's keys (tests/test_mission_winch.py has their cases)
+        "_check_winch": [("set", "vehicle.winch", {"min_length_m": 2.0, "max_length_m": 1.0})],
+        "_check_delivery": [("set", "reference.delivery", {"lower_m": 1.0})],
     }
     assert set(breaks) == {check.__name__ for _d, check in OTHER_CHECKS}
     for name, edits in breaks.items():

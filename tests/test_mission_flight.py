@@ -123,13 +123,13 @@ def test_the_dataclasses_have_the_fixed_names_fields_and_defaults() -> None:
     assert _fields(Wind) == [("mean_mps", (0.0, 0.0, 0.0)), ("gusts", ()),
                              ("turbulence", None)]
     assert _fields(Environment) == [("air_density_kgpm3", 1.225), ("ground_altitude_m", None),
-                                    ("wind", None)]
+                                    ("wind", None), ("ground", None)]  # issue 19: ground
     assert _fields(Sensors) == [(n, 0.0) for n in (
         "position_noise_m", "velocity_noise_mps", "cable_direction_noise_rad",
         "attitude_noise_rad", "body_rate_noise_radps", "delay_s")]
     assert _fields(ControllerModel) == [("quad_mass_kg", None), ("load_mass_kg", None),
                                         ("cable_length_m", None)]
-    assert _fields(Vehicle)[-2:] == [("rotors", None), ("drag", None)]
+    assert _fields(Vehicle)[-3:] == [("rotors", None), ("drag", None), ("winch", None)]
     assert _fields(Controller)[-2:] == [("rate_hz", None), ("model", None)]
     fields = dict(_fields(Mission))
     assert (fields["cable"], fields["environment"], fields["sensors"]) == (Cable(), None, None)

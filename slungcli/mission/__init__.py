@@ -26,8 +26,10 @@ from slungcli.mission.types import (
     Cable,
     Controller,
     ControllerModel,
+    Delivery,
     Drag,
     Environment,
+    Ground,
     Gust,
     InitialState,
     Mission,
@@ -37,6 +39,7 @@ from slungcli.mission.types import (
     SimSettings,
     Turbulence,
     Vehicle,
+    Winch,
     Wind,
 )
 from slungcli.mission.validate import mission_from_dict, mission_from_stored
@@ -53,9 +56,10 @@ from slungcli.planning.reference import (
 types._with_values.append(overrides.with_values)  # Mission.with_values (see mission.types)
 
 __all__ = [
-    "Cable", "Controller", "ControllerModel", "Drag", "Environment", "Gust", "HoverReference",
-    "InitialState", "Mission", "MissionError", "PathReference", "Reference", "Rotors", "Sensors",
-    "SimSettings", "Timing", "Turbulence", "Vec3", "Vehicle", "WaypointsReference", "Wind",
+    "Cable", "Controller", "ControllerModel", "Delivery", "Drag", "Environment", "Ground",
+    "Gust", "HoverReference", "InitialState", "Mission", "MissionError", "PathReference",
+    "Reference", "Rotors", "Sensors", "SimSettings", "Timing", "Turbulence", "Vec3", "Vehicle",
+    "WaypointsReference", "Winch", "Wind",
     "first_reference_point", "load_mission_file", "load_mission_text", "mission_from_dict",
     "mission_from_stored", "read_mission_file", "scenario_path", "schema_reference",
     "steps_per_sample",

@@ -33,16 +33,21 @@ from slungcli.planning.reference import HoverReference, PathReference, Reference
 
 
 def default_duration_s(reference: Reference, vehicle: Vehicle) -> float:
-    """`sim.duration_s` where the mission gives none: the reference's own duration and a margin."""
+    """`sim.duration_s` where the mission gives none: the reference's own duration and a margin
+    (and, with a delivery, the time it may take: `Delivery.allowance_s`)."""
+    extra = 0.0
+    delivery = getattr(reference, "delivery", None)
+    if delivery is not None and vehicle.winch is not None:
+        extra = delivery.allowance_s(vehicle.winch.max_rate_mps, vehicle.winch.max_accel_mps2)
     if isinstance(reference, HoverReference):
-        return 20.0
+        return 20.0 + extra
     if isinstance(reference, WaypointsReference):
         return 60.0
     # the planner knows a path's duration (a smooth timing's depends on the spline); the planner
     # imports nothing of mission validation, so this import makes no cycle
     from slungcli.planning.path import plan_path
 
-    return plan_path(reference, vehicle).duration_s + 60.0
+    return plan_path(reference, vehicle).duration_s + 60.0 + extra
 
 
 @dataclass
@@ -305,6 +310,43 @@ def _check_ground(d: _Draft) -> None:
                          f"would crash (allowed: above the ground)")
 
 
+def _check_winch(d: _Draft) -> None:
+    winch = d.vehicle.winch
+    if winch is None:
+        return
+    if winch.min_length_m >= winch.max_length_m:
+        raise d.fail("vehicle.winch.min_length_m", f"{_fmt_num(winch.min_length_m)} m is not "
+                     f"below max_length_m = {_fmt_num(winch.max_length_m)} m")
+    length = d.vehicle.cable_length_m
+    if not winch.min_length_m <= length <= winch.max_length_m:
+        raise d.fail("vehicle.cable_length_m", f"{_fmt_num(length)} m is outside the winch's "
+                     f"range {_fmt_num(winch.min_length_m)} .. {_fmt_num(winch.max_length_m)} m "
+                     f"(vehicle.winch.min_length_m, max_length_m)")
+
+
+def _check_delivery(d: _Draft) -> None:
+    env = d.environment
+    if env is not None and env.ground is not None and env.ground_altitude_m is None:
+        raise d.fail("environment.ground", "needs environment.ground_altitude_m (the ground's "
+                     "altitude)")
+    delivery = getattr(d.reference, "delivery", None)
+    if delivery is None:
+        return
+    winch = d.vehicle.winch
+    if winch is None:
+        raise d.fail("reference.delivery", "needs vehicle.winch (the winch lowers the load)")
+    if d.vehicle.cable_length_m + delivery.lower_m > winch.max_length_m:
+        raise d.fail("reference.delivery.lower_m", f"{_fmt_num(delivery.lower_m)} m from a "
+                     f"{_fmt_num(d.vehicle.cable_length_m)} m cable is more than the winch's "
+                     f"max_length_m = {_fmt_num(winch.max_length_m)} m")
+    if env is None or env.ground_altitude_m is None:
+        raise d.fail("reference.delivery", "needs environment.ground_altitude_m (the ground the "
+                     "load is put down on)")
+    if d.cable.model != "hybrid":
+        raise d.fail("reference.delivery", "needs cable.model hybrid (the cable goes slack when "
+                     "the load rests on the ground)")
+
+
 def _check_steps(d: _Draft) -> None:
     given = d.sim["duration_s"] is not None
     duration, dt = d.duration_s(), d.sim["dt_s"]
@@ -382,6 +424,11 @@ OTHER_CHECKS: tuple[Check, ...] = (  # in the order they run
     ("with `environment.ground_altitude_m`: the initial load and quadrotor (p_l - l r) and every "
      "reference point (hover point, waypoints, path start, safety altitudes, final) above the "
      "ground", _check_ground),
+    ("`vehicle.winch`: min_length_m below max_length_m, and the cable's length between them",
+     _check_winch),
+    ("`reference.delivery` needs `vehicle.winch` (cable_length_m + lower_m within its "
+     "max_length_m), `environment.ground_altitude_m` and the hybrid cable; "
+     "`environment.ground` needs `environment.ground_altitude_m`", _check_delivery),
     (f"`sim.duration_s` (given, or the default) is at least one step and at most "
      f"{_fmt_num(MAX_STEPS)} steps of `sim.dt_s`", _check_steps),
     (f"`sim.duration_s` * `sim.log_rate_hz` is at most {_fmt_num(MAX_LOG_SAMPLES)} log samples",
@@ -418,6 +465,20 @@ def _warn_below_ground(d: _Draft) -> list[str]:
             for key, z in points if z < 0.0]
 
 
+def _warn_delivery_short(d: _Draft) -> list[str]:
+    delivery = getattr(d.reference, "delivery", None)
+    if delivery is None or d.environment is None or d.environment.ground_altitude_m is None:
+        return []
+    ref = d.reference
+    final_z = ref.position_m[2] if isinstance(ref, HoverReference) else ref.final_m[2]
+    gap = final_z - delivery.lower_m - d.environment.ground_altitude_m
+    if gap <= 0.0:
+        return []
+    return [f"reference.delivery.lower_m: lowering {_fmt_num(delivery.lower_m)} m from z = "
+            f"{_fmt_num(final_z)} m ends {_fmt_num(gap)} m above the ground: the load never "
+            f"touches down"]
+
+
 def _warn_thrust_to_weight(d: _Draft) -> list[str]:
     rotors = d.vehicle.rotors
     if rotors is None:
@@ -442,6 +503,9 @@ WARNINGS: tuple[WarningCheck, ...] = (
      "over)", _warn_safety_dips),
     ("no `environment.ground_altitude_m`, and a reference point, safety altitude or initial "
      "load position below z = 0", _warn_below_ground),
+    ("a `reference.delivery` whose lowering ends above the ground (the final point's z - "
+     "lower_m above `environment.ground_altitude_m`: the load never touches down)",
+     _warn_delivery_short),
     (f"`vehicle.rotors` with a thrust-to-weight ratio 4 k w_max^2 / ((m_q + m_l) g) below "
      f"{_fmt_num(MIN_THRUST_TO_WEIGHT)} (below 1: the vehicle cannot hover)",
      _warn_thrust_to_weight),

@@ -170,6 +170,22 @@ SCHEMA: dict[str, dict[str, Key]] = {
                       "as commanded; present: every key of it given)"),
         "drag": Key("map", "aerodynamic drag (absent, or a key of it absent: no drag of that "
                     "kind)"),
+        "winch": Key("map", "a winch that pays the cable out and in (absent: the cable keeps "
+                     "cable_length_m)"),
+    },
+    # issue 19: l(t) a state, l' following its command with a first-order lag
+    "vehicle.winch": {
+        "min_length_m": Key("number", "shortest cable the winch reels in to, m", default=0.3,
+                            rule="positive", range=Range(1e-3, 1e3, "m")),
+        "max_length_m": Key("number", "longest cable the winch pays out, m", default=15.0,
+                            rule="positive", range=Range(1e-3, 1e3, "m")),
+        "max_rate_mps": Key("number", "pay-out and reel-in speed limit, m/s", default=0.5,
+                            rule="positive", range=Range(1e-3, 10.0, "m/s")),
+        "max_accel_mps2": Key("number", "the winch's acceleration limit, m/s^2", default=0.5,
+                              rule="positive", range=Range(1e-3, 100.0, "m/s^2")),
+        "time_constant_s": Key("number", "first-order response of the winch's speed to its "
+                               "command, s", default=0.1, rule="positive",
+                               range=Range(1e-3, 10.0, "s")),
     },
     # RotorPy's rotor and motor model (REALISM.md "Rotors and motors"); the ranges span a
     # Crazyflie (k 2.3e-8, tau 0.072 s, w_max 2500 rad/s) to a heavy-lift octocopter's rotor
@@ -261,6 +277,22 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "spline": Key("string", "path: spline end conditions", default="natural-cubic",
                       choices=("natural-cubic", "not-a-knot")),
         "timing": Key("map", "path: time parameterisation"),
+        "delivery": Key("map", "hover or path: lower the load at the final point, put it down "
+                        "and release it (absent: nothing happens there)"),
+    },
+    "reference.delivery": {
+        "lower_m": Key("number", "pay out this much cable once the load is over the final point "
+                       "and its swing is below settle_swing_deg, m", default=8.0,
+                       rule="positive", range=Range(1e-3, 1e3, "m")),
+        "settle_swing_deg": Key("number", "the swing below which the lowering starts, deg",
+                                default=2.0, rule="positive",
+                                range=Range(0.0, 90.0, "deg", lo_open=True)),
+        "release": Key("bool", "open the hook when the load rests on the ground",
+                       default=True),
+        "rest_s": Key("number", "how long the load rests before the hook opens, s",
+                      default=1.0, range=Range(0.0, 1e4, "s")),
+        "climb_m": Key("number", "after the release, the quadrotor climbs this much and holds, "
+                       "m", default=3.0, range=Range(0.0, 1e3, "m")),
     },
     "reference.timing": {
         "profile": Key("string", "constant-speed (the paper: horizontal distance = speed t) or "
@@ -293,6 +325,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                  "below it ends the run as crashed (absent: no ground)",
                                  range=POSITION),
         "wind": Key("map", "the air's velocity: mean + gusts + turbulence (absent: still air)"),
+        "ground": Key("map", "contact of the load with the ground: it rests there instead of "
+                      "crashing the run (needs ground_altitude_m; absent: crash)"),
+    },
+    "environment.ground": {
+        "friction": Key("number", "Coulomb coefficient mu of the resting load", default=0.5,
+                        range=Range(0.0, 10.0)),
+        "restitution": Key("number", "coefficient of restitution (0: the load stops on "
+                           "contact)", default=0.0, range=Range(0.0, 1.0)),
     },
     "environment.wind": {
         "mean_mps": Key("vec3", "steady wind velocity, m/s", default=(0.0, 0.0, 0.0),

@@ -16,7 +16,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from slungcli.planning.reference import Reference, Vec3
+from slungcli.planning.reference import Delivery, Reference, Vec3
+
+__all__ = ["Delivery"]  # re-exported: reference.delivery lives with the reference dataclasses
 
 
 class MissionError(ValueError):
@@ -66,6 +68,19 @@ class Drag:
 
 
 @dataclass(frozen=True)
+class Winch:
+    """vehicle.winch (issue 19): the cable's length l(t) is a state; the winch's speed follows
+    its command with a first-order lag (time_constant_s), the command clipped to max_rate_mps,
+    the acceleration to max_accel_mps2, the length kept in [min_length_m, max_length_m]."""
+
+    min_length_m: float = 0.3
+    max_length_m: float = 15.0
+    max_rate_mps: float = 0.5
+    max_accel_mps2: float = 0.5
+    time_constant_s: float = 0.1
+
+
+@dataclass(frozen=True)
 class Vehicle:
     quad_mass_kg: float
     load_mass_kg: float
@@ -74,6 +89,7 @@ class Vehicle:
     gravity_mps2: float = 9.81
     rotors: Rotors | None = None  # None: thrust and torque as commanded (the paper)
     drag: Drag | None = None  # None: no drag
+    winch: Winch | None = None  # None: a cable of fixed length (cable_length_m)
 
     @property
     def total_mass_kg(self) -> float:
@@ -125,10 +141,19 @@ class Wind:
 
 
 @dataclass(frozen=True)
+class Ground:
+    """environment.ground (issue 19): the load's contact with the ground."""
+
+    friction: float = 0.5  # Coulomb coefficient mu (static = kinetic)
+    restitution: float = 0.0  # 0: the load stops on contact (inelastic)
+
+
+@dataclass(frozen=True)
 class Environment:
     air_density_kgpm3: float = 1.225  # ISA sea level
     ground_altitude_m: float | None = None  # None: no ground
     wind: Wind | None = None  # None: still air
+    ground: Ground | None = None  # None: a load touching the ground crashes the run
 
 
 @dataclass(frozen=True)
@@ -214,6 +239,12 @@ class Mission:
         out.pop("source", None)
         out.pop("warnings", None)
         out.pop("yaml_text", None)
+        # issue 19's keys, absent: left out, so that a mission without them keeps its digest
+        for section, name in (("vehicle", "winch"), ("reference", "delivery"),
+                              ("environment", "ground")):
+            part = out.get(section)
+            if isinstance(part, dict) and part.get(name, 0) is None:
+                part.pop(name)
         return out
 
     def with_values(self, values: Mapping[str, Any]) -> Mission:

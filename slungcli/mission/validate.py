@@ -25,6 +25,7 @@ from slungcli.mission.types import (
     ControllerModel,
     Drag,
     Environment,
+    Ground,
     Gust,
     InitialState,
     Mission,
@@ -34,9 +35,11 @@ from slungcli.mission.types import (
     SimSettings,
     Turbulence,
     Vehicle,
+    Winch,
     Wind,
 )
 from slungcli.planning.reference import (
+    Delivery,
     HoverReference,
     PathReference,
     Reference,
@@ -204,6 +207,7 @@ class _Validator:
         veh = self.section(top["vehicle"], "vehicle")
         veh["rotors"] = self.optional(veh["rotors"], "vehicle.rotors", Rotors)
         veh["drag"] = self.optional(veh["drag"], "vehicle.drag", Drag)
+        veh["winch"] = self.optional(veh["winch"], "vehicle.winch", Winch)
         vehicle = Vehicle(**veh)
         cable = Cable() if top["cable"] is None else Cable(**self.section(top["cable"], "cable"))
         ctrl = self.section(top["controller"], "controller")
@@ -240,12 +244,15 @@ class _Validator:
             wind["turbulence"] = self.optional(wind["turbulence"], "environment.wind.turbulence",
                                                Turbulence)
             env["wind"] = Wind(**wind)
+        env["ground"] = self.optional(env["ground"], "environment.ground", Ground)
         return Environment(**env)
 
     def reference(self, raw: Any) -> Reference:
         ref = self.section(raw, "reference")
         kind = ref["kind"]
         allowed = set(REQUIRED_BY_KIND[kind]) | {"kind"}
+        if kind in ("hover", "path"):
+            allowed |= {"delivery"}
         if kind == "waypoints":
             allowed |= {"arrival_tolerance_m", "speed_tolerance_mps"}
         if kind == "path":
@@ -258,8 +265,9 @@ class _Validator:
             if ref[name] is None:
                 raise self.fail(f"reference.{name}", f"missing: a '{kind}' reference needs "
                                 f"{', '.join(REQUIRED_BY_KIND[kind])}")
+        delivery = self.optional(ref["delivery"], "reference.delivery", Delivery)
         if kind == "hover":
-            return HoverReference(position_m=ref["position_m"])
+            return HoverReference(position_m=ref["position_m"], delivery=delivery)
         if kind == "waypoints":
             return WaypointsReference(
                 waypoints_m=ref["waypoints_m"], arrival_tolerance_m=ref["arrival_tolerance_m"],
@@ -268,7 +276,7 @@ class _Validator:
         return PathReference(
             start_m=ref["start_m"], final_m=ref["final_m"],
             safety_altitudes_m=ref["safety_altitudes_m"], safety_fractions=ref["safety_fractions"],
-            spline=ref["spline"], timing=Timing(**timing))
+            spline=ref["spline"], timing=Timing(**timing), delivery=delivery)
 
     def initial_state(self, raw: Any, reference: Reference) -> InitialState:
         values = self.section(raw if raw is not None else {}, "initial_state")
