@@ -27,8 +27,11 @@ def test_keys_load_as_dataclasses_with_defaults(mission_dict) -> None:
     assert m.environment.ground == Ground(friction=0.4, restitution=0.0)
     assert m.warnings == ()  # 2.5 m lowered 3 m reaches the ground
     # the default duration makes room for the delivery
-    plain = load_mission_text(yaml.safe_dump(mission_dict()))
-    assert m.sim.duration_s > plain.sim.duration_s + 30.0
+    data, plain = _delivery(mission_dict), mission_dict()
+    for d in (data, plain):
+        d["sim"].pop("duration_s")
+    longer = load_mission_text(yaml.safe_dump(data)).sim.duration_s
+    assert longer > load_mission_text(yaml.safe_dump(plain)).sim.duration_s + 30.0
 
 
 def test_absent_keys_keep_the_resolved_mission(mission_dict) -> None:
