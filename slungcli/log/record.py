@@ -104,6 +104,13 @@ class RunRecord:
     measured_cable_direction: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     measured_attitude: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # q0 first
     measured_body_rate_radps: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    # winch (issue 19: vehicle.winch, environment.ground or reference.delivery): /winch
+    winch_length_m: np.ndarray = field(default_factory=lambda: np.zeros(0))  # l(t), the encoder
+    winch_rate_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))  # l'(t), > 0 out
+    winch_command_mps: np.ndarray = field(default_factory=lambda: np.zeros(0))  # clipped
+    winch_saturated: np.ndarray = field(default_factory=lambda: np.zeros(0))  # 1.0 / 0.0
+    # 0.0 off the ground, 1.0 resting (or sliding) on it, 2.0 released there
+    load_contact: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_samples(self) -> int:
@@ -136,6 +143,13 @@ FEATURE_FIELDS: dict[str, dict[str, int]] = {
                  "measured_body_rate_radps": 3},
 }
 FEATURES = tuple(FEATURE_FIELDS)
+# Issue 19's feature, not yet in FEATURE_FIELDS: the log writer and reader (being replaced by
+# the protobuf log, issue 15) cover FEATURE_FIELDS exactly; the lead moves this there when the
+# new log carries /winch. Until then a run's record has these fields, its log file does not.
+PENDING_FEATURE_FIELDS: dict[str, dict[str, int]] = {
+    "winch": {"winch_length_m": 0, "winch_rate_mps": 0, "winch_command_mps": 0,
+              "winch_saturated": 0, "load_contact": 0},
+}
 BOOL_FIELDS = ("cable_taut", "motor_saturated")  # 1.0 / 0.0, written as JSON true / false
 
 

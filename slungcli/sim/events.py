@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from slungcli.log.record import Event
+from slungcli.sim.delivery import EV_TOUCHDOWN, DeliveryEvents
 from slungcli.sim.rk4 import (
     CRASH_BODIES,
     DIVERGENCE_REASONS,
@@ -70,6 +71,7 @@ class _EventMessages:
         cable = getattr(setup.mission, "cable", None)
         self.hybrid = getattr(cable, "model", "taut") == "hybrid"
         self.snap_impulse = 0.0
+        self.delivery = DeliveryEvents()
 
     def kernel(self, rows: np.ndarray) -> list[Event]:
         out = []
@@ -88,6 +90,8 @@ class _EventMessages:
             elif code == EV_SNAP_ENERGY:
                 out.append(Event(t, "info", f"cable snapped taut at t = {t:.3f} s: impulse "
                                  f"{self.snap_impulse:.4g} N s, {value:.4g} J lost", "snap"))
+            elif code >= EV_TOUCHDOWN:  # issue 19: sim/delivery.py's events
+                out += self.delivery.kernel(t, code, value)
             elif code in INTERVALS:
                 self.open_at[code] = t
                 self.first.setdefault(code, t)

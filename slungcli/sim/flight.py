@@ -37,12 +37,25 @@ FP_SIG_POS, FP_SIG_VEL, FP_SIG_DIR, FP_SIG_ATT, FP_SIG_RATE = range(23, 28)
 # turbulence (environment.wind.turbulence): the W20 wind speed of the intensity (m/s), or,
 # when sigma_mps / length_scale_m are given, those (FP_TURB_W20 = 0 then)
 FP_TURB_W20, FP_TURB_SIGMA, FP_TURB_LENGTH = range(28, 31)
-N_FP = 31
+# the winch, the load's ground contact and the delivery (issue 19; sim/winch.py). FP_WINCH: the
+# issue-19 plant is on (a winch, or a load that may rest on the ground); without a winch its rate
+# is 0 and the length stays the cable's
+FP_WINCH, FP_WINCH_MIN, FP_WINCH_MAX, FP_WINCH_RATE, FP_WINCH_ACCEL, FP_WINCH_TAU = range(31, 37)
+FP_CONTACT, FP_FRICTION, FP_RESTITUTION = 37, 38, 39  # the load may rest on the ground
+# the delivery: on, lowering (m), cos of the settle swing, release (0/1), rest (steps), climb (m)
+FP_DELIVERY, FP_LOWER_M, FP_SETTLE_COS, FP_RELEASE, FP_REST_STEPS, FP_CLIMB_M = range(40, 46)
+FP_FINAL_STEP = 46  # the step from which the reference holds its final point
+FP_CLIMB_STEPS = 47  # steps of the climb after the release
+FP_RELEASED_STEPS = 48  # steps the quadrotor holds after the release before it climbs
+FP_STEP_S = 49  # the integration step dt, s (the resting load's stop rule)
+N_FP = 50
 
 # --- the extended state ----------------------------------------------------------------------
 QUAD_POSITION, QUAD_VELOCITY = slice(19, 22), slice(22, 25)
 ROTOR_SPEED = slice(25, 29)
-N_FLIGHT_STATE = 29
+WINCH_LENGTH, WINCH_RATE = 29, 30  # l(t) and l'(t) (issue 19; constant without a winch)
+WINCH_COMMAND = 31  # the winch's speed command, held between controller updates (x' = 0)
+N_FLIGHT_STATE = 32
 
 # --- sensor noise numbers per controller update (unit normal, scaled by FP_SIG_*) -------------
 # load position (3), load velocity (3), quadrotor velocity (3), cable direction (3),
@@ -59,7 +72,11 @@ L_WIND_QUAD, L_WIND_LOAD = slice(21, 24), slice(24, 27)
 L_MEAS_POSITION, L_MEAS_VELOCITY = slice(27, 30), slice(30, 33)
 L_MEAS_DIRECTION, L_MEAS_ATTITUDE, L_MEAS_RATE = slice(33, 36), slice(36, 40), slice(40, 43)
 L_QUAD_POSITION, L_QUAD_VELOCITY = slice(43, 46), slice(46, 49)
-N_FLIGHT_LOG = 49
+# issue 19: the winch (length, rate, command, saturated 0/1), the delivery's phase (PHASE_*), the
+# load's contact (0 off the ground, 1 on it, 2 released)
+L_WINCH_LENGTH, L_WINCH_RATE, L_WINCH_COMMAND, L_WINCH_SATURATED = 49, 50, 51, 52
+L_PHASE, L_CONTACT = 53, 54
+N_FLIGHT_LOG = 55
 
 # --- the persistent work vector --------------------------------------------------------------
 W_TURB = slice(0, 5)  # turbulence filter state (u: 1, v: 2, w: 2)
@@ -74,5 +91,15 @@ W_COUNTDOWN = 47  # integration steps until the next controller update
 W_RING = 48  # the delay ring buffer's next row
 # a snap after a step belongs to the next step's sample window: its impulse and energy wait here
 W_SNAP_IMPULSE, W_SNAP_ENERGY = 49, 50
-N_WORK = 51
+# issue 19 (sim/winch.py): the winch's speed command before its clip, its saturation, the
+# delivery's phase and the step it began, the length at the lowering's start and the winch's
+# target, the quadrotor's hold point, the step of the touchdown (-1: none yet), and the
+# controller's parameters as it uses them (pc with the measured length, and the load's mass 0
+# once the load is down)
+W_WINCH_RAW, W_WINCH_SATURATED, W_PHASE, W_PHASE_STEP = 51, 52, 53, 54  # raw: unclipped
+W_LENGTH_START, W_LENGTH_TARGET = 55, 56
+W_HOLD = slice(57, 60)
+W_TOUCH_STEP = 60
+W_PC = slice(61, 80)
+N_WORK = 80
 N_MEASURED = 22

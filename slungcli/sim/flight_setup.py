@@ -17,33 +17,52 @@ import numpy as np
 from slungcli.mission import Mission
 from slungcli.sim.flight import (
     FP_ARM_M,
+    FP_CLIMB_M,
+    FP_CLIMB_STEPS,
+    FP_CONTACT,
     FP_CONTROL_EVERY,
     FP_CQX,
     FP_CQY,
     FP_CQZ,
     FP_DELAY_STEPS,
+    FP_DELIVERY,
     FP_DRAG,
+    FP_FINAL_STEP,
+    FP_FRICTION,
     FP_GROUND,
     FP_GROUND_Z,
     FP_HYBRID,
     FP_KM,
     FP_KT,
     FP_LOAD_DRAG,
+    FP_LOWER_M,
     FP_ON,
     FP_PLUS,
+    FP_RELEASE,
+    FP_RELEASED_STEPS,
+    FP_REST_STEPS,
+    FP_RESTITUTION,
     FP_RHO,
     FP_ROTORS,
     FP_SENSORS,
+    FP_SETTLE_COS,
     FP_SIG_ATT,
     FP_SIG_DIR,
     FP_SIG_POS,
     FP_SIG_RATE,
     FP_SIG_VEL,
+    FP_STEP_S,
     FP_TAU_S,
     FP_TURB_LENGTH,
     FP_TURB_SIGMA,
     FP_TURB_W20,
     FP_TURBULENCE,
+    FP_WINCH,
+    FP_WINCH_ACCEL,
+    FP_WINCH_MAX,
+    FP_WINCH_MIN,
+    FP_WINCH_RATE,
+    FP_WINCH_TAU,
     FP_WIND,
     FP_WMAX,
     FP_WMIN,
@@ -55,9 +74,13 @@ from slungcli.sim.flight import (
     N_WORK,
     ROTOR_SPEED,
     W_COUNTDOWN,
+    W_LENGTH_TARGET,
     W_MEASURED,
+    W_PC,
     W_SPEED_CMD,
+    W_TOUCH_STEP,
     W_TURB,
+    WINCH_LENGTH,
 )
 from slungcli.sim.model import N_STATE, parameters
 
@@ -139,9 +162,54 @@ def flight_parameters(mission: Mission) -> np.ndarray:
     fp[FP_CONTROL_EVERY] = control_every(mission)
     if _get(mission.controller, "rate_hz") is not None or _get(mission.controller, "model"):
         on = True
+    if _winch_parameters(mission, fp):
+        on = True
     fp[FP_ON] = 1.0 if on else 0.0
     fp.setflags(write=False)
     return fp
+
+
+def _winch_parameters(mission: Mission, fp: np.ndarray) -> bool:
+    """fp's issue-19 slots (sim/flight.py FP_WINCH ..); whether any is on."""
+    from slungcli.planning.reference import DELIVERY_CLIMB_MPS
+
+    winch = _get(mission.vehicle, "winch")
+    env = _get(mission, "environment")
+    ground = _get(env, "ground")
+    delivery = _get(mission.reference, "delivery")
+    if winch is None and ground is None and delivery is None:
+        return False
+    dt = mission.sim.dt_s
+    fp[FP_WINCH], fp[FP_STEP_S] = 1.0, dt
+    length = mission.vehicle.cable_length_m
+    fp[FP_WINCH_MIN], fp[FP_WINCH_MAX] = length, length
+    fp[FP_WINCH_ACCEL], fp[FP_WINCH_TAU] = 1.0, 1.0  # (no winch: rate 0, l'' = -l' = 0)
+    if winch is not None:
+        fp[FP_WINCH_MIN], fp[FP_WINCH_MAX] = winch.min_length_m, winch.max_length_m
+        fp[FP_WINCH_RATE], fp[FP_WINCH_ACCEL] = winch.max_rate_mps, winch.max_accel_mps2
+        fp[FP_WINCH_TAU] = winch.time_constant_s
+    if ground is not None:
+        fp[FP_CONTACT] = 1.0
+        fp[FP_FRICTION], fp[FP_RESTITUTION] = ground.friction, ground.restitution
+    if delivery is not None:
+        fp[FP_DELIVERY], fp[FP_LOWER_M] = 1.0, delivery.lower_m
+        fp[FP_SETTLE_COS] = math.cos(math.radians(delivery.settle_swing_deg))
+        fp[FP_RELEASE] = 1.0 if delivery.release else 0.0
+        fp[FP_REST_STEPS] = round(delivery.rest_s / dt)
+        fp[FP_CLIMB_M] = delivery.climb_m
+        fp[FP_CLIMB_STEPS] = max(1, round(delivery.climb_m / DELIVERY_CLIMB_MPS / dt))
+        fp[FP_RELEASED_STEPS] = round(RELEASED_HOLD_S / dt)
+        fp[FP_FINAL_STEP] = 0.0
+        if getattr(mission.reference, "kind", "") == "path":
+            from slungcli.planning.path import plan_path
+
+            fp[FP_FINAL_STEP] = math.ceil(plan_path(mission.reference,
+                                                    mission.vehicle).duration_s / dt)
+    return True
+
+
+# after the release the quadrotor holds this long before it climbs (the release's transient)
+RELEASED_HOLD_S = 2.0
 
 
 def controller_parameters(mission: Mission) -> np.ndarray:
@@ -176,6 +244,11 @@ class FlightInputs:
         x[:N_STATE] = x19
         quad_slots_from_taut(x, mission.vehicle.cable_length_m)
         self.work = np.zeros(N_WORK)
+        if self.fp[FP_WINCH]:
+            x[WINCH_LENGTH] = mission.vehicle.cable_length_m
+            self.work[W_LENGTH_TARGET] = mission.vehicle.cable_length_m
+            self.work[W_TOUCH_STEP] = -1.0
+            self.work[W_PC] = self.pc
         if self.fp[FP_ROTORS]:
             # the rotors start at the speed that carries the vehicle: a vehicle in flight
             x[ROTOR_SPEED] = hover_speed_radps(mission, self.fp)

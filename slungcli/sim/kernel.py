@@ -127,7 +127,7 @@ def _u8(a: np.ndarray, what: str = "array"):
 MAX_EXACT_INT = 2**53
 # the vector sizes of model.py (N_STATE, N_PARAMS) and control.py (N_CONTROL)
 _N_STATE, _N_CONTROL, _N_PARAMS, _N_REF, _N_EXTREMES, _N_CARRY = 19, 10, 19, 9, 9, 8
-_N_FLIGHT_STATE = 29
+_N_FLIGHT_STATE = 32  # sim/flight.py N_FLIGHT_STATE
 
 
 def _int(name: str, value: Any, low: int = 0, high: int = MAX_EXACT_INT) -> int:

@@ -17,6 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from slungcli.sim.control import N_CONTROL, control
+from slungcli.sim.delivery import winch_after_step, winch_control, winch_sample
 from slungcli.sim.flight import (
     FP_CONTROL_EVERY,
     FP_GROUND,
@@ -25,6 +26,7 @@ from slungcli.sim.flight import (
     FP_ROTORS,
     FP_SENSORS,
     FP_TURBULENCE,
+    FP_WINCH,
     L_DISTANCE,
     L_ENERGY_LOST,
     L_MEAS_ATTITUDE,
@@ -79,6 +81,7 @@ from slungcli.sim.model import (
     normalise_constraints,
     plant_derivative,
 )
+from slungcli.sim.winch import winch_tension_n
 
 MODE_TABLE, MODE_WAYPOINTS = 0, 1
 # kernel event codes
@@ -184,6 +187,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
         fstep = fl.step if fl.step is not None else flight_rk4_stepper()
         fp, work = fl.fp, fl.work
         hybrid = fp[FP_HYBRID] != 0.0
+        winch = fp[FP_WINCH] != 0.0  # issue 19: sim/winch.py, sim/delivery.py
         noise_row0 = fl.noise_row0
         wind = np.zeros(6)
     n_ref = ref_table.shape[0]
@@ -223,6 +227,10 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             thrust, tau_x, tau_y, tau_z = wrench(x, u, fp)
             if work[W_SLACK] != 0.0:
                 tension = 0.0
+            elif winch:
+                tension = winch_tension_n(x, thrust, wind, p, fp)
+                if hybrid and tension <= 0.0:
+                    work[W_SLACK] = 1.0
             else:
                 vqx, vqy, vqz = x[22], x[23], x[24]
                 tension = taut_tension_n(x, thrust, quad_drag(x, vqx, vqy, vqz, wind, fp),
@@ -316,9 +324,15 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             step(x, u, p, dt)  # the C kernel: rk4_step(x, u, p, dt, k1, k2, k3, k4, xt)
             status = _check_state(x, p, tolerances[T_STOP_ABOVE] != 0.0)
         else:
-            fstep(x, u, work[W_SPEED_CMD], wind, slack, p, fp, dt)
-            status = _flight_after_step(i, x, p, fl, events, carry,
-                                        tolerances[T_STOP_ABOVE] != 0.0)
+            if winch:
+                # the cable's mode (winch.MODE_*): taut, slack, load on the ground, released
+                fstep(x, u, work[W_SPEED_CMD], wind, int(work[W_SLACK]), p, fp, dt)
+                status = winch_after_step(i, x, p, fp, work, events, carry,
+                                          tolerances[T_STOP_ABOVE] != 0.0)
+            else:
+                fstep(x, u, work[W_SPEED_CMD], wind, slack, p, fp, dt)
+                status = _flight_after_step(i, x, p, fl, events, carry,
+                                            tolerances[T_STOP_ABOVE] != 0.0)
         if status != ST_RUNNING:
             carry[C_STATUS] = status
             carry[C_STEP] = i + 1
@@ -409,11 +423,19 @@ def _flight_inputs(i: int, x: np.ndarray, ref: np.ndarray, p: np.ndarray, dt: fl
         work[W_RING] = pos  # now also the row of the view FP_DELAY_STEPS steps ago
     if update:
         u = work[W_U]
+        winch = fp[FP_WINCH] != 0.0
         if sensors:
             measured = work[W_MEASURED]
-            measure(fl.ring[int(work[W_RING])], fl.sensor_noise[int(work[W_UPDATES]) - noise_row0],
-                    fp, fl.pc[P_L], measured)
-            control(measured, ref, fl.pc, u)
+            noise = fl.sensor_noise[int(work[W_UPDATES]) - noise_row0]
+            # with a winch the controller's length is the encoder's
+            measure(fl.ring[int(work[W_RING])], noise, fp, x[29] if winch else fl.pc[P_L],
+                    measured)
+            if winch:
+                winch_control(i, x, ref, measured, noise, fp, work, u)
+            else:
+                control(measured, ref, fl.pc, u)
+        elif winch:
+            winch_control(i, x, ref, x, None, fp, work, u)
         else:
             control(x, ref, fl.pc, u)
         if fp[FP_ROTORS] != 0.0:
@@ -477,6 +499,8 @@ def _flight_sample(row: np.ndarray, x: np.ndarray, wind: np.ndarray, thrust: flo
         row[L_QUAD_VELOCITY.start + j] = x[22 + j]
     for j in range(4):
         row[L_MEAS_ATTITUDE.start + j] = work[W_MEASURED.start + 12 + j]
+    if fl.fp[FP_WINCH] != 0.0:
+        winch_sample(row, x, work)
 
 
 def _flight_after_step(i: int, x: np.ndarray, p: np.ndarray, fl: Flight, events: np.ndarray,

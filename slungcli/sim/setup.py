@@ -21,7 +21,9 @@ from slungcli.sim.flight import (
     FP_HYBRID,
     FP_ROTORS,
     FP_SENSORS,
+    FP_WINCH,
     FP_WIND,
+    L_CONTACT,
     L_DISTANCE,
     L_ENERGY_LOST,
     L_MEAS_ATTITUDE,
@@ -29,6 +31,7 @@ from slungcli.sim.flight import (
     L_MEAS_POSITION,
     L_MEAS_RATE,
     L_MEAS_VELOCITY,
+    L_PHASE,
     L_QUAD_POSITION,
     L_QUAD_VELOCITY,
     L_SATURATED,
@@ -42,6 +45,10 @@ from slungcli.sim.flight import (
     L_TAUT,
     L_THRUST,
     L_TORQUE,
+    L_WINCH_COMMAND,
+    L_WINCH_LENGTH,
+    L_WINCH_RATE,
+    L_WINCH_SATURATED,
     L_WIND_LOAD,
     L_WIND_QUAD,
 )
@@ -170,6 +177,11 @@ class _Setup:
             self.events.append(Event(0.0, "warning", msg, "initial_state"))
         (self.mode, self.table, self.phase_names, self.path_pts, self.marks,
          self.traj) = _reference_setup(mission)
+        self.delivery = getattr(mission.reference, "delivery", None) is not None
+        if self.delivery:
+            from slungcli.sim.delivery import PHASE_NAMES
+
+            self.phase_names = PHASE_NAMES
         self.tolerances = np.zeros(3)
         if isinstance(mission.reference, WaypointsReference):
             self.tolerances[T_ARRIVAL] = mission.reference.arrival_tolerance_m
@@ -223,7 +235,10 @@ class _Setup:
             log_phase = (time_s >= self.traj.duration_s).astype(np.int64)
         l = self.cable_length_m
         flight = {} if log_flight is None else self._flight_fields(log_flight)
-        if "cable_taut" in flight:  # the quadrotor's own position while the cable is slack
+        if "winch_length_m" in flight and self.delivery:  # issue 19: the delivery's phases
+            log_phase = log_flight[:, L_PHASE].astype(np.int64)
+        if "cable_taut" in flight or "winch_length_m" in flight:
+            # the quadrotor's own position (the cable slack, or of varying length)
             quad = (log_flight[:, L_QUAD_POSITION], log_flight[:, L_QUAD_VELOCITY])
         else:
             quad = (quad_position(log_x, l), quad_velocity(log_x, l))
@@ -279,6 +294,10 @@ class _Setup:
                        rotor_torque_nm=col(L_TORQUE))
         if fp[FP_WIND]:
             out.update(wind_at_quad_mps=col(L_WIND_QUAD), wind_at_load_mps=col(L_WIND_LOAD))
+        if fp[FP_WINCH]:
+            out.update(winch_length_m=col(L_WINCH_LENGTH), winch_rate_mps=col(L_WINCH_RATE),
+                       winch_command_mps=col(L_WINCH_COMMAND),
+                       winch_saturated=col(L_WINCH_SATURATED), load_contact=col(L_CONTACT))
         if fp[FP_SENSORS]:
             out.update(measured_load_position_m=col(L_MEAS_POSITION),
                        measured_load_velocity_mps=col(L_MEAS_VELOCITY),

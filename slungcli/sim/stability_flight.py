@@ -172,6 +172,7 @@ class _Loop:
         from slungcli.sim.flight_plant import quad_slots_from_taut
 
         self.x[:19] = self.full_state(self.point, d[:15])
+        self.x[29] = self.l_true  # the winch's length (issue 19), at rest
         quad_slots_from_taut(self.x, self.l_true)
         return self.x
 
