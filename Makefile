@@ -6,7 +6,7 @@ OUT := out
 
 .PHONY: install demo test lint bench clean
 
-$(STAMP): pyproject.toml setup.py slungcli/sim/_ckernel.c slungcli/log/_cjson.c slungcli/log/_ccrc.c slungcli/slung_api.h slungcli/sim/_crotors.h slungcli/sim/_cwind.h slungcli/sim/_cflight.h
+$(STAMP): pyproject.toml setup.py slungcli/sim/_ckernel.c slungcli/log/_cjson.c slungcli/log/_ccrc.c slungcli/slung_api.h slungcli/sim/_crotors.h slungcli/sim/_cwind.h slungcli/sim/_cflight.h slungcli/sim/_cwinch.h
 	python3 -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	# bytecode for slung's own modules, as pip writes for a normal install (saves ~50 ms per

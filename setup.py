@@ -29,7 +29,7 @@ setup(
             "slungcli._ckernel",
             sources=["slungcli/sim/_ckernel.c", "slungcli/log/_cjson.c", "slungcli/log/_ccrc.c"],
             depends=["slungcli/slung_api.h", "slungcli/sim/_crotors.h",
-                     "slungcli/sim/_cwind.h", "slungcli/sim/_cflight.h"],
+                     "slungcli/sim/_cwind.h", "slungcli/sim/_cwinch.h", "slungcli/sim/_cflight.h"],
             optional=True,
         )
     ],

@@ -80,11 +80,22 @@ static inline int load_force(const double *x, const double *wind, const double *
     return 1;
 }
 
+/* issue 19: _cwinch.h (included at the end) */
+static void winch_flight_derivative(const double *x, const double *u, const double *speed_cmd,
+                                    const double *wind, int64_t mode, const double *p,
+                                    const double *fp, double *dx);
+static void winch_control(int64_t i, double *x, const double *ref, const double *view,
+                          const double *noise, const double *fp, double *work, double *u);
+
 /* flight_plant.flight_derivative */
 SLUNG_API
 void slung_flight_derivative(const double *x, const double *u, const double *speed_cmd,
                              const double *wind, int64_t slack, const double *p,
                              const double *fp, double *dx) {
+    if (fp[FP_WINCH] != 0.0) {
+        winch_flight_derivative(x, u, speed_cmd, wind, slack, p, fp, dx);
+        return;
+    }
     double thrust_n, tau_x, tau_y, tau_z;
     flight_wrench(x, u, fp, &thrust_n, &tau_x, &tau_y, &tau_z);
     double l = p[P_L];
@@ -121,6 +132,7 @@ void slung_flight_derivative(const double *x, const double *u, const double *spe
     } else {
         for (j = 0; j < 4; j++) dx[25 + j] = 0.0;
     }
+    dx[29] = 0.0; dx[30] = 0.0; dx[31] = 0.0; /* issue 19's winch slots: fixed here */
 }
 
 /* flight_plant.taut_tension_n */
@@ -217,7 +229,7 @@ static inline void measure(const double *view, const double *noise, const double
 }
 
 /* rk4._flight_inputs */
-static void flight_inputs(int64_t i, const double *x, const double *ref, double dt,
+static void flight_inputs(int64_t i, double *x, const double *ref, double dt,
                           const Flight *fl, double *wind, int64_t noise_row0) {
     const double *fp = fl->fp;
     double *work = fl->work;
@@ -250,12 +262,19 @@ static void flight_inputs(int64_t i, const double *x, const double *ref, double 
     }
     if (update) {
         double *u = work + W_U;
+        int winch = fp[FP_WINCH] != 0.0;
         if (sensors) {
             double *measured = work + W_MEASURED;
             int64_t k = (int64_t)work[W_UPDATES] - noise_row0;
-            measure(fl->ring + N_MEASURED * (int64_t)work[W_RING],
-                    fl->sensor_noise + N_SENSOR_NOISE * k, fp, fl->pc[P_L], measured);
-            slung_control(measured, ref, fl->pc, u);
+            const double *noise = fl->sensor_noise + N_SENSOR_NOISE * k;
+            measure(fl->ring + N_MEASURED * (int64_t)work[W_RING], noise, fp,
+                    winch ? x[29] : fl->pc[P_L], measured);
+            if (winch)
+                winch_control(i, x, ref, measured, noise, fp, work, u);
+            else
+                slung_control(measured, ref, fl->pc, u);
+        } else if (winch) {
+            winch_control(i, x, ref, x, NULL, fp, work, u);
         } else {
             slung_control(x, ref, fl->pc, u);
         }
@@ -383,5 +402,7 @@ static void flight_rk4_step(double *x, const double *u, const double *speed_cmd,
     for (j = 0; j < N_FLIGHT_STATE; j++)
         x[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
 }
+
+#include "_cwinch.h"
 
 #endif

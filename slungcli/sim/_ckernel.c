@@ -309,6 +309,7 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
     const double *fp = fl ? fl->fp : NULL;
     double *work = fl ? fl->work : NULL;
     int hybrid = fl ? fp[FP_HYBRID] != 0.0 : 0;
+    int winch = fl ? fp[FP_WINCH] != 0.0 : 0; /* issue 19: _cwinch.h */
     int64_t noise_row0 = fl ? fl->noise_row0 : 0;
     double l = p[P_L];
     int64_t last = step_end < n_steps + 1 ? step_end : n_steps + 1;
@@ -352,6 +353,9 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
             flight_wrench(x, u, fp, &thrust, &tau_x, &tau_y, &tau_z);
             if (work[W_SLACK] != 0.0) {
                 tension = 0.0;
+            } else if (winch) {
+                tension = winch_tension(x, thrust, wind, p, fp);
+                if (hybrid && tension <= 0.0) work[W_SLACK] = 1.0;
             } else {
                 double dq[3], flf[3];
                 int has_dq = quad_drag(x, x[22], x[23], x[24], wind, fp, dq);
@@ -432,9 +436,11 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
             for (j = 0; j < 9; j++) log_ref[9 * n + j] = ref[j];
             log_phase[n] = phase;
             log_tension[n] = tension;
-            if (fl)
+            if (fl) {
                 flight_sample(fl->log_flight + N_FLIGHT_LOG * n, x, wind, thrust, tau_x, tau_y,
                               tau_z, work);
+                if (winch) winch_sample(fl->log_flight + N_FLIGHT_LOG * n, x, work);
+            }
             carry[C_LOGGED] = n + 1;
         }
         carry[C_STEP] = i;
@@ -443,6 +449,11 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
         if (!fl) {
             rk4_step(x, u, p, dt, k1, k2, k3, k4, xt);
             status = check_state(x, p, tolerances[T_STOP_ABOVE] != 0.0);
+        } else if (winch) {
+            flight_rk4_step(x, u, work + W_SPEED_CMD, wind, (int)work[W_SLACK], p, fp, dt, k1,
+                            k2, k3, k4, xt);
+            status = winch_after_step(i, x, p, fp, work, events, max_events, carry,
+                                      tolerances[T_STOP_ABOVE] != 0.0);
         } else {
             flight_rk4_step(x, u, work + W_SPEED_CMD, wind, (int)slack, p, fp, dt, k1, k2, k3,
                             k4, xt);

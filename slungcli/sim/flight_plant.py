@@ -149,6 +149,7 @@ def flight_derivative(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray, wind:
     else:
         for j in range(4):
             dx[25 + j] = 0.0
+    dx[29], dx[30], dx[31] = 0.0, 0.0, 0.0  # issue 19's winch slots: fixed here
 
 
 def taut_tension_n(x: np.ndarray, thrust_n: float,
