@@ -395,3 +395,42 @@ def test_compiled_and_pure_python_kernels_agree_bit_for_bit_on_a_delivery(tmp_pa
         np.testing.assert_array_equal(pure[name], value, err_msg=name)
     events = [[float(e.time_s), e.level, e.message, e.name] for e in result.record.events]
     assert json.loads(str(pure["events"])) == events
+
+
+# ---------------------------------------------------------------------------------------------
+# 7. the delivery metrics and their default criteria
+
+
+def test_the_delivery_metrics_of_a_delivery(delivered) -> None:
+    from slungcli.analysis.delivery import delivery_metrics
+
+    values, reasons = delivery_metrics(delivered)
+    assert reasons == {}
+    assert values["delivery.touched_down"] == 1 and values["delivery.released"] == 1
+    assert abs(values["delivery.touchdown_speed_mps"] - 0.5) < 0.01
+    assert values["delivery.placement_error_m"] < 1e-9  # still air, straight down
+    assert abs(values["delivery.time_s"] - 7.51) < 0.02  # 6.5 s of lowering + 1 s of rest
+    # the load's weight comes off the thrust: about -m_l g
+    assert abs(values["delivery.release_thrust_step_n"] + 1.0 * G) < 0.05
+    assert abs(values["winch.max_rate_mps"] - 0.5) < 1e-9
+
+
+def test_a_delivery_that_never_touches_down_fails_by_default() -> None:
+    from slungcli.analysis.criteria import parse_criteria
+    from slungcli.analysis.run_metrics import analyze_record
+    from slungcli.analysis.verdict import evaluate
+
+    short = simulate(_hover_delivery(**{"reference.delivery.lower_m": 1.0,
+                                        "sim.duration_s": 6.0})).record
+    m = analyze_record(short)
+    assert m.values["delivery.touched_down"] == 0
+    verdict = evaluate(m.values, parse_criteria({}), short.metadata, m.reasons)
+    failed = [r.name for r in verdict.results if not r.passed]
+    assert "delivery.touched_down" in failed and "delivery.released" in failed
+    # a run without a delivery: the defaults are not even mentioned
+    plain = simulate(_hover_delivery(**{"reference.delivery": None, "vehicle.winch": None,
+                                        "environment.ground": None,
+                                        "sim.duration_s": 1.0})).record
+    pm = analyze_record(plain)
+    names = [r.name for r in evaluate(pm.values, {}, plain.metadata, pm.reasons).results]
+    assert not any(n.startswith("delivery.") for n in names)

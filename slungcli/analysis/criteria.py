@@ -95,7 +95,14 @@ DEFAULT_LIMITS: tuple[tuple[Limit, str], ...] = (
     (Limit("stability.max_real_part_1ps", max=-STABLE_MARGIN_1PS, max_source=DEFAULT_SOURCE),
      "unstable at hover"),
     (Limit("swing.growth_rate_1ps", max=0.0, max_source=DEFAULT_SOURCE), "the swing grows"),
+    # issue 19: only for a delivery (the metrics are None otherwise, and then left out)
+    (Limit("delivery.touched_down", min=1.0, min_source=DEFAULT_SOURCE),
+     "a delivery that never touches down"),
+    (Limit("delivery.released", min=1.0, min_source=DEFAULT_SOURCE),
+     "a delivery that never releases its load"),
 )
+# defaults that are left out of the verdict (not reported as "not applied") where undefined
+QUIET_DEFAULTS = ("delivery.touched_down", "delivery.released")
 
 
 def _valid_names_text() -> str:

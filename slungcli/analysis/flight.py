@@ -20,7 +20,7 @@ NO_WIND = "no wind in the mission (environment.wind)"
 NO_SENSORS = "no sensors in the mission (sensors:): the controller saw the true state"
 # the metrics of a feature a run may not have: the terminal table leaves them out when n/a and
 # no criterion asks for them (the JSON keeps them, with null)
-FEATURE_METRIC_PREFIXES = ("cable.", "motors.", "wind.", "sensors.")
+FEATURE_METRIC_PREFIXES = ("cable.", "motors.", "wind.", "sensors.", "delivery.", "winch.")
 
 
 def rotor_speed_limits_radps(mission_json: str) -> tuple[float | None, float | None]:

@@ -28,7 +28,7 @@ from typing import Any
 # The registry of metric names
 
 HEADINGS = ("Stability", "Swing", "Cable tension", "Thrust and attitude", "Motors", "Tracking",
-            "Speed", "Wind and sensors", "Effort")
+            "Speed", "Wind and sensors", "Delivery", "Effort")
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,8 @@ _NO_GROWTH = ("fewer than 3 swing peaks above the noise floor in the last half o
               "its last phase)")
 _NO_STABILITY = ("the log carries no hover stability result (written by a slung older than "
                  "log format 2)")
+_NO_WINCH = "no winch data (vehicle.winch, environment.ground or reference.delivery)"
+_NO_DELIVERY = "the mission has no reference.delivery"
 _NEVER_SETTLED = "never settled: the swing angle is above the threshold at the end of the run"
 
 # Which part of the run the swing-decay fit uses, and how it differs from `slung check`
@@ -175,6 +177,30 @@ METRICS: tuple[MetricInfo, ...] = (
     _m("sensors.max_estimate_error_m", "m", "Wind and sensors",
        "largest distance between the load position the controller saw and the true one",
        "no sensors in the mission (sensors:)"),
+    # the winch and the delivery (issue 19, analysis/delivery.py): None without them
+    _m("delivery.touched_down", "", "Delivery",
+       "1 if the load touched the ground, else 0 (default: a delivery that never touches down "
+       "fails)", _NO_DELIVERY),
+    _m("delivery.released", "", "Delivery",
+       "1 if the hook opened, else 0 (default: a delivery that never releases fails)",
+       _NO_DELIVERY + ", or it does not release (delivery.release false)"),
+    _m("delivery.touchdown_speed_mps", "m/s", "Delivery",
+       "the load's speed at its first contact with the ground (the largest over the integration "
+       "steps up to it)", "the load never touched the ground"),
+    _m("delivery.placement_error_m", "m", "Delivery",
+       "horizontal distance of the resting load from the reference's final point",
+       "the load never touched the ground"),
+    _m("delivery.time_s", "s", "Delivery", "time from the start to the release",
+       "the load was never released"),
+    _m("delivery.lowering_swing_max_deg", "deg", "Delivery",
+       "largest swing angle while the winch lowers the load, at every integration step",
+       "the load was never lowered"),
+    _m("delivery.release_thrust_step_n", "N", "Delivery",
+       "mean thrust over 0.5 s from 1 s after the release minus that over the last 0.5 s of "
+       "the lowering with the load carried (about -m_l g)", "the load was never released"),
+    _m("winch.max_rate_mps", "m/s", "Delivery", "largest winch speed |l'|", _NO_WINCH),
+    _m("winch.saturation_time_s", "s", "Delivery",
+       "time with the winch's acceleration at its limit (sampled at the log rate)", _NO_WINCH),
     _m("effort.thrust_impulse_ns", "N s", "Effort", "integral of thrust over the run",
        _NO_SAMPLES),
 )

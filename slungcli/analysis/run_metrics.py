@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from slungcli.analysis.delivery import delivery_metrics
 from slungcli.analysis.flight import flight_metrics
 from slungcli.analysis.loads import (
     hover_thrust_n,
@@ -182,6 +183,9 @@ def analyze_record(record: RunRecord, params: AnalysisParams | None = None) -> R
     flight, flight_reasons = flight_metrics(record)
     out.update(flight)
     reasons.update(flight_reasons)
+    delivery, delivery_reasons = delivery_metrics(record)  # issue 19
+    out.update(delivery)
+    reasons.update(delivery_reasons)
 
     # waypoint metrics go right after the tracking block, before speed and effort
     ordered: dict[str, float | int | None] = {}

@@ -9,6 +9,7 @@ from slungcli.analysis.criteria import (
     DEFAULT_LIMITS,
     DEFAULT_SOURCE,
     KNOWN_STATUSES,
+    QUIET_DEFAULTS,
     STATUS_CRITERION,
     Criteria,
     Limit,
@@ -127,6 +128,8 @@ def evaluate(metrics: Mapping[str, MetricValue], criteria: Criteria,
     results = [_status_result(metadata or {})]
     if defaults:
         for limit, what in DEFAULT_LIMITS:
+            if limit.metric in QUIET_DEFAULTS and metrics.get(limit.metric) is None:
+                continue  # not a delivery: nothing to say
             if limit.metric not in criteria:
                 results.append(_default_result(limit, what, metrics.get(limit.metric),
                                                reasons.get(limit.metric)))
@@ -142,7 +145,8 @@ def verdict_line(verdict: Verdict) -> str:
     if verdict.passed:
         if all(r.name == STATUS_CRITERION or r.source == DEFAULT_SOURCE for r in verdict.results):
             said = {"stability.max_real_part_1ps": "stable at hover",
-                    "swing.growth_rate_1ps": "swing not growing"}
+                    "swing.growth_rate_1ps": "swing not growing",
+                    "delivery.touched_down": "touched down", "delivery.released": "released"}
             parts = ["run status ok"] + [
                 said.get(r.name, r.name) if r.value is not None else f"{r.name} n/a"
                 for r in verdict.results if r.source == DEFAULT_SOURCE]

@@ -236,7 +236,7 @@ static inline void winch_command(double *x, const double *fp, double *work) {
     x[31] = cmd;
     work[W_WINCH_RAW] = raw;
     double accel = (cmd - x[30]) / fp[FP_WINCH_TAU];
-    int saturated = cmd != raw || accel > fp[FP_WINCH_ACCEL] || accel < -fp[FP_WINCH_ACCEL];
+    int saturated = accel > fp[FP_WINCH_ACCEL] || accel < -fp[FP_WINCH_ACCEL];
     work[W_WINCH_SATURATED] = saturated ? 1.0 : 0.0;
 }
 

@@ -94,8 +94,9 @@ _MAX_SPEED_MPS = 100.0
 def winch_command(x: np.ndarray, fp: np.ndarray, work: np.ndarray) -> None:
     """At a controller update: the winch's speed command toward work[W_LENGTH_TARGET], a
     proportional law of gain max_accel / max_rate (so that its deceleration near the target stays
-    within the limit), clipped to the rate limit; saturated when the clip or the acceleration
-    limit acts. Writes x[31] (held until the next update)."""
+    within the limit), clipped to the rate limit (the planned pay-out speed); saturated when
+    the acceleration limit acts (the winch cannot follow its command's lag). Writes x[31] (held
+    until the next update)."""
     rate = fp[FP_WINCH_RATE]
     if rate == 0.0:
         x[31] = 0.0  # no winch: the length stays
@@ -110,7 +111,7 @@ def winch_command(x: np.ndarray, fp: np.ndarray, work: np.ndarray) -> None:
     x[31] = cmd
     work[W_WINCH_RAW] = raw
     accel = (cmd - x[30]) / fp[FP_WINCH_TAU]
-    saturated = cmd != raw or accel > fp[FP_WINCH_ACCEL] or accel < -fp[FP_WINCH_ACCEL]
+    saturated = accel > fp[FP_WINCH_ACCEL] or accel < -fp[FP_WINCH_ACCEL]
     work[W_WINCH_SATURATED] = 1.0 if saturated else 0.0
 
 
