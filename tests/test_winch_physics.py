@@ -434,3 +434,17 @@ def test_a_delivery_that_never_touches_down_fails_by_default() -> None:
     pm = analyze_record(plain)
     names = [r.name for r in evaluate(pm.values, {}, plain.metadata, pm.reasons).results]
     assert not any(n.startswith("delivery.") for n in names)
+
+
+def test_the_chunk_size_does_not_change_a_delivery() -> None:
+    """The phases count the run's steps, not the loop's (which restart at every chunk)."""
+    from tests.test_flight_physics import _array_fields
+
+    m = _everything_delivered()
+    runs = [simulate(m, chunk_steps=c) for c in (997, 20000)]
+    assert "touchdown" in [e.name for e in runs[0].record.events]
+    first = _array_fields(runs[0].record)
+    assert ([e.message for e in runs[1].record.events]
+            == [e.message for e in runs[0].record.events])
+    for name, value in _array_fields(runs[1].record).items():
+        assert np.array_equal(value, first[name]), name

@@ -84,7 +84,7 @@ static inline int load_force(const double *x, const double *wind, const double *
 static void winch_flight_derivative(const double *x, const double *u, const double *speed_cmd,
                                     const double *wind, int64_t mode, const double *p,
                                     const double *fp, double *dx);
-static void winch_control(int64_t i, double *x, const double *ref, const double *view,
+static void winch_control(double *x, const double *ref, const double *view,
                           const double *noise, const double *fp, double *work, double *u);
 
 /* flight_plant.flight_derivative */
@@ -270,11 +270,11 @@ static void flight_inputs(int64_t i, double *x, const double *ref, double dt,
             measure(fl->ring + N_MEASURED * (int64_t)work[W_RING], noise, fp,
                     winch ? x[29] : fl->pc[P_L], measured);
             if (winch)
-                winch_control(i, x, ref, measured, noise, fp, work, u);
+                winch_control(x, ref, measured, noise, fp, work, u);
             else
                 slung_control(measured, ref, fl->pc, u);
         } else if (winch) {
-            winch_control(i, x, ref, x, NULL, fp, work, u);
+            winch_control(x, ref, x, NULL, fp, work, u);
         } else {
             slung_control(x, ref, fl->pc, u);
         }

@@ -66,7 +66,7 @@ enum { L_TAUT, L_DISTANCE, L_SLACK_S, L_SLACK_STARTS, L_SNAP_IMPULSE_MAX, L_ENER
 enum { W_TURB = 0, W_TURB_OUT = 5, W_U = 8, W_SPEED_CMD = 18, W_SATURATED = 22, W_SLACK,
        W_UPDATES, W_MEASURED, W_COUNTDOWN = 47, W_RING, W_SNAP_IMPULSE, W_SNAP_ENERGY,
        W_WINCH_RAW, W_WINCH_SATURATED, W_PHASE, W_PHASE_STEP, W_LENGTH_START, W_LENGTH_TARGET,
-       W_HOLD, W_TOUCH_STEP = 60, W_PC };
+       W_HOLD, W_TOUCH_STEP = 60, W_PC, W_STEP = 80, W_GROUND_REPORTED };
 
 static inline void cross(double ax, double ay, double az, double bx, double by, double bz,
                          double *cx, double *cy, double *cz) {

@@ -241,7 +241,7 @@ static inline void winch_command(double *x, const double *fp, double *work) {
 }
 
 /* delivery.winch_control: view is the measured state (22) with sensors, else x (noise NULL) */
-static void winch_control(int64_t i, double *x, const double *ref, const double *view,
+static void winch_control(double *x, const double *ref, const double *view,
                           const double *noise, const double *fp, double *work, double *u) {
     winch_command(x, fp, work);
     double *pcw = work + W_PC;
@@ -276,7 +276,7 @@ static void winch_control(int64_t i, double *x, const double *ref, const double 
     h[0] = work[W_HOLD]; h[1] = work[W_HOLD + 1]; h[2] = work[W_HOLD + 2];
     if (phase == PHASE_CLIMBING) {
         double steps = fp[FP_CLIMB_STEPS];
-        double s = ((double)i - work[W_PHASE_STEP]) / steps;
+        double s = (work[W_STEP] - work[W_PHASE_STEP]) / steps;
         if (s > 1.0) s = 1.0;
         double climb = fp[FP_CLIMB_M];
         double t_s = steps * fp[FP_STEP_S];
@@ -291,7 +291,7 @@ static void winch_control(int64_t i, double *x, const double *ref, const double 
 
 static inline void set_phase(double *work, int64_t step, int phase, double *events,
                              int64_t max_events, int64_t *carry) {
-    work[W_PHASE] = (double)phase; work[W_PHASE_STEP] = (double)step;
+    work[W_PHASE] = (double)phase; work[W_PHASE_STEP] = work[W_STEP];
     add_event(events, max_events, carry, step, EV_PHASE, (double)phase);
 }
 
@@ -309,14 +309,18 @@ static void winch_touchdown(int64_t step, double *x, const double *fp, double *w
         work[W_SLACK] = (double)MODE_GROUND;
     }
     if (work[W_TOUCH_STEP] < 0.0) {
-        work[W_TOUCH_STEP] = (double)step;
+        work[W_TOUCH_STEP] = work[W_STEP];
         add_event(events, max_events, carry, step, EV_TOUCHDOWN, speed);
         add_event(events, max_events, carry, step, EV_TOUCHDOWN_X, x[0]);
         add_event(events, max_events, carry, step, EV_TOUCHDOWN_Y, x[1]);
         add_event(events, max_events, carry, step, EV_TOUCHDOWN_Z, x[2]);
     }
-    if (fp[FP_DELIVERY] == 0.0 || work[W_PHASE] != PHASE_LOWERING)
+    double phase = work[W_PHASE];
+    int planned = fp[FP_DELIVERY] != 0.0 && (phase == PHASE_LOWERING || phase == PHASE_RESTING);
+    if (!planned && work[W_GROUND_REPORTED] != phase + 1.0) {
+        work[W_GROUND_REPORTED] = phase + 1.0;
         add_event(events, max_events, carry, step, EV_LOAD_GROUND, speed);
+    }
 }
 
 /* delivery._phases */
@@ -324,8 +328,9 @@ static void winch_phases(int64_t step, const double *x, const double *fp, double
                          double *events, int64_t max_events, int64_t *carry) {
     int phase = (int)work[W_PHASE];
     int mode = (int)work[W_SLACK];
+    double now = work[W_STEP];
     if (phase == PHASE_TRACKING) {
-        if ((double)step >= fp[FP_FINAL_STEP])
+        if (now >= fp[FP_FINAL_STEP])
             set_phase(work, step, PHASE_SETTLING, events, max_events, carry);
     } else if (phase == PHASE_SETTLING) {
         double down = fp[FP_SENSORS] != 0.0 ? -work[W_MEASURED + 8] : -x[8];
@@ -344,16 +349,16 @@ static void winch_phases(int64_t step, const double *x, const double *fp, double
         }
     } else if (phase == PHASE_RESTING) {
         if (fp[FP_RELEASE] != 0.0 && mode == MODE_GROUND
-            && (double)step - work[W_PHASE_STEP] >= fp[FP_REST_STEPS]) {
+            && now - work[W_PHASE_STEP] >= fp[FP_REST_STEPS]) {
             work[W_SLACK] = (double)MODE_RELEASED;
             add_event(events, max_events, carry, step, EV_RELEASE, 0.0);
             set_phase(work, step, PHASE_RELEASED, events, max_events, carry);
         }
     } else if (phase == PHASE_RELEASED) {
-        if ((double)step - work[W_PHASE_STEP] >= fp[FP_RELEASED_STEPS])
+        if (now - work[W_PHASE_STEP] >= fp[FP_RELEASED_STEPS])
             set_phase(work, step, PHASE_CLIMBING, events, max_events, carry);
     } else if (phase == PHASE_CLIMBING
-               && (double)step - work[W_PHASE_STEP] >= fp[FP_CLIMB_STEPS]) {
+               && now - work[W_PHASE_STEP] >= fp[FP_CLIMB_STEPS]) {
         set_phase(work, step, PHASE_HOVER, events, max_events, carry);
     }
 }
@@ -362,6 +367,7 @@ static void winch_phases(int64_t step, const double *x, const double *fp, double
 static int winch_after_step(int64_t i, double *x, const double *p, const double *fp,
                             double *work, double *events, int64_t max_events, int64_t *carry,
                             int stop_on_load_above) {
+    work[W_STEP] = work[W_STEP] + 1.0;
     normalise_constraints(x);
     int mode = (int)work[W_SLACK];
     if (mode == MODE_TAUT) {

@@ -51,6 +51,7 @@ from slungcli.sim.flight import (
     L_WINCH_RATE,
     L_WINCH_SATURATED,
     N_FLIGHT_STATE,
+    W_GROUND_REPORTED,
     W_HOLD,
     W_LENGTH_START,
     W_LENGTH_TARGET,
@@ -61,6 +62,7 @@ from slungcli.sim.flight import (
     W_SLACK,
     W_SNAP_ENERGY,
     W_SNAP_IMPULSE,
+    W_STEP,
     W_TOUCH_STEP,
     W_WINCH_RAW,
     W_WINCH_SATURATED,
@@ -115,7 +117,7 @@ def winch_command(x: np.ndarray, fp: np.ndarray, work: np.ndarray) -> None:
     work[W_WINCH_SATURATED] = 1.0 if saturated else 0.0
 
 
-def winch_control(i: int, x: np.ndarray, ref: np.ndarray, view: np.ndarray,
+def winch_control(x: np.ndarray, ref: np.ndarray, view: np.ndarray,
                   noise: np.ndarray | None, fp: np.ndarray, work: np.ndarray,
                   u: np.ndarray) -> None:
     """At a controller update: the winch's command, then the controller (the module's
@@ -152,7 +154,7 @@ def winch_control(i: int, x: np.ndarray, ref: np.ndarray, view: np.ndarray,
     h[0], h[1], h[2] = work[W_HOLD.start], work[W_HOLD.start + 1], work[W_HOLD.start + 2]
     if phase == PHASE_CLIMBING:
         steps = fp[FP_CLIMB_STEPS]
-        s = (i - work[W_PHASE_STEP]) / steps
+        s = (work[W_STEP] - work[W_PHASE_STEP]) / steps
         if s > 1.0:
             s = 1.0
         climb = fp[FP_CLIMB_M]
@@ -175,7 +177,8 @@ def _event(events: np.ndarray, carry: np.ndarray, step: int, code: int, value: f
 
 def _set_phase(work: np.ndarray, step: int, phase: int, events: np.ndarray,
                carry: np.ndarray) -> None:
-    work[W_PHASE], work[W_PHASE_STEP] = float(phase), float(step)
+    """The phase from this step on (step: the chunk's, for the event row)."""
+    work[W_PHASE], work[W_PHASE_STEP] = float(phase), work[W_STEP]
     _event(events, carry, step, EV_PHASE, float(phase))
 
 
@@ -184,6 +187,7 @@ def winch_after_step(i: int, x: np.ndarray, p: np.ndarray, fp: np.ndarray, work:
     """rk4._flight_after_step of the issue-19 plant: the constraints, the cable's mode (a slack
     cable snaps taut at l(t) when the bodies separate faster than the winch pays out), the load's
     contact with the ground, the delivery's phases, the checks. Returns the status."""
+    work[W_STEP] = work[W_STEP] + 1.0  # now the run's index of step i + 1
     normalise_constraints(x)
     mode = int(work[W_SLACK])
     if mode == MODE_TAUT:
@@ -233,7 +237,8 @@ def _touchdown(step: int, x: np.ndarray, fp: np.ndarray, work: np.ndarray, event
                carry: np.ndarray) -> None:
     """The load reaches the ground (it was taut or flying): an inelastic contact along z with
     restitution e (v_z -> -e v_z); it rests (MODE_GROUND) unless it bounces. The first contact
-    is the touchdown (speed, position); outside a lowering it is also reported."""
+    is the touchdown (speed, position); outside a delivery's lowering and rest it is also
+    reported."""
     speed = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
     x[2] = fp[FP_GROUND_Z]
     bounce = -fp[FP_RESTITUTION] * x[5]
@@ -244,21 +249,29 @@ def _touchdown(step: int, x: np.ndarray, fp: np.ndarray, work: np.ndarray, event
         x[5] = 0.0
         work[W_SLACK] = float(MODE_GROUND)
     if work[W_TOUCH_STEP] < 0.0:
-        work[W_TOUCH_STEP] = float(step)
+        work[W_TOUCH_STEP] = work[W_STEP]
         _event(events, carry, step, EV_TOUCHDOWN, speed)
         _event(events, carry, step, EV_TOUCHDOWN_X, x[0])
         _event(events, carry, step, EV_TOUCHDOWN_Y, x[1])
         _event(events, carry, step, EV_TOUCHDOWN_Z, x[2])
-    if fp[FP_DELIVERY] == 0.0 or work[W_PHASE] != PHASE_LOWERING:
+    # outside a delivery's lowering and rest: reported, once per phase (a load that bounces
+    # or is dragged along the ground touches it again and again)
+    phase = work[W_PHASE]
+    planned = fp[FP_DELIVERY] != 0.0 and phase in (PHASE_LOWERING, PHASE_RESTING)
+    if not planned and work[W_GROUND_REPORTED] != phase + 1.0:
+        work[W_GROUND_REPORTED] = phase + 1.0
         _event(events, carry, step, EV_LOAD_GROUND, speed)
 
 
 def _phases(step: int, x: np.ndarray, fp: np.ndarray, work: np.ndarray, events: np.ndarray,
             carry: np.ndarray) -> None:
+    """The phase changes after a step (step: the chunk's index, for the event rows; the
+    comparisons use the run's, work[W_STEP])."""
     phase = int(work[W_PHASE])
     mode = int(work[W_SLACK])
+    now = work[W_STEP]
     if phase == PHASE_TRACKING:
-        if step >= fp[FP_FINAL_STEP]:
+        if now >= fp[FP_FINAL_STEP]:
             _set_phase(work, step, PHASE_SETTLING, events, carry)
     elif phase == PHASE_SETTLING:
         # the swing the controller sees (its measured cable direction, or the true one)
@@ -275,14 +288,14 @@ def _phases(step: int, x: np.ndarray, fp: np.ndarray, work: np.ndarray, events: 
             _set_phase(work, step, PHASE_RESTING, events, carry)
     elif phase == PHASE_RESTING:
         if (fp[FP_RELEASE] != 0.0 and mode == MODE_GROUND
-                and step - work[W_PHASE_STEP] >= fp[FP_REST_STEPS]):
+                and now - work[W_PHASE_STEP] >= fp[FP_REST_STEPS]):
             work[W_SLACK] = float(MODE_RELEASED)
             _event(events, carry, step, EV_RELEASE, 0.0)
             _set_phase(work, step, PHASE_RELEASED, events, carry)
     elif phase == PHASE_RELEASED:
-        if step - work[W_PHASE_STEP] >= fp[FP_RELEASED_STEPS]:
+        if now - work[W_PHASE_STEP] >= fp[FP_RELEASED_STEPS]:
             _set_phase(work, step, PHASE_CLIMBING, events, carry)
-    elif phase == PHASE_CLIMBING and step - work[W_PHASE_STEP] >= fp[FP_CLIMB_STEPS]:
+    elif phase == PHASE_CLIMBING and now - work[W_PHASE_STEP] >= fp[FP_CLIMB_STEPS]:
         _set_phase(work, step, PHASE_HOVER, events, carry)
 
 

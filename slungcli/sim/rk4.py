@@ -431,11 +431,11 @@ def _flight_inputs(i: int, x: np.ndarray, ref: np.ndarray, p: np.ndarray, dt: fl
             measure(fl.ring[int(work[W_RING])], noise, fp, x[29] if winch else fl.pc[P_L],
                     measured)
             if winch:
-                winch_control(i, x, ref, measured, noise, fp, work, u)
+                winch_control(x, ref, measured, noise, fp, work, u)
             else:
                 control(measured, ref, fl.pc, u)
         elif winch:
-            winch_control(i, x, ref, x, None, fp, work, u)
+            winch_control(x, ref, x, None, fp, work, u)
         else:
             control(x, ref, fl.pc, u)
         if fp[FP_ROTORS] != 0.0:
