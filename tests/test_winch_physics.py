@@ -448,3 +448,23 @@ def test_the_chunk_size_does_not_change_a_delivery() -> None:
             == [e.message for e in runs[0].record.events])
     for name, value in _array_fields(runs[1].record).items():
         assert np.array_equal(value, first[name]), name
+
+
+# ---------------------------------------------------------------------------------------------
+# 8. slung check at the bottom of the lowering
+
+
+def test_check_linearises_a_delivery_also_at_its_longest_cable(call_slung) -> None:
+    from slungcli.sim.stability import check_hover, lowered_mission
+
+    m = _hover_delivery()  # the load at 3 m, a 2 m cable, lowered 3.5 m: touches at 5 m
+    low = lowered_mission(m)
+    assert low.vehicle.cable_length_m == 5.0
+    assert list(low.reference.position_m) == [0.0, 0.0, 0.0]
+    short, long = check_hover(m), check_hover(low)
+    # the swing mode follows the pendulum sqrt(g / l): slower on the longer cable
+    assert long.swing_mode.frequency_radps < short.swing_mode.frequency_radps
+    assert lowered_mission(_hover_delivery(**{"reference.delivery": None})) is None
+    code, out, err = call_slung("check", REPO / "slungcli/missions/winch-delivery.yaml")
+    assert code == 0, err
+    assert "at the bottom of the lowering (cable 10 m" in " ".join(out.split())

@@ -36,8 +36,12 @@ def check(
     from slungcli.sim import stability
 
     report = stability.check_hover(m)
+    # a delivery (issue 19): also at the bottom of the lowering, the longest cable
+    lowered_mission = stability.lowered_mission(m)
+    lowered = stability.check_hover(lowered_mission) if lowered_mission is not None else None
     flush_warnings()  # the mission's warnings before the result
-    verdict = "STABLE" if report.stable else "UNSTABLE"
+    stable = report.stable and (lowered is None or lowered.stable)
+    verdict = "STABLE" if stable else "UNSTABLE"
     swing = report.swing_mode
     if as_json:
         doc = {
@@ -50,6 +54,17 @@ def check(
                            "damping_ratio": swing.damping_ratio},
         }
         doc.update(_flight_json(report))
+        if lowered is not None:
+            doc["stable"] = stable
+            low = lowered.swing_mode
+            doc["lowered"] = {
+                "cable_length_m": lowered_mission.vehicle.cable_length_m,
+                "hover_point_m": lowered.hover_point_m.tolist(), "stable": lowered.stable,
+                "max_real_part_per_s": lowered.max_real_part,
+                "eigenvalues": [[v.real, v.imag] for v in lowered.eigenvalues],
+                "swing_mode": {"eigenvalue": [low.eigenvalue.real, low.eigenvalue.imag],
+                               "frequency_radps": low.frequency_radps,
+                               "damping_ratio": low.damping_ratio}}
         print(json.dumps(doc, indent=2, allow_nan=False))
     else:
         from rich.table import Table
@@ -80,9 +95,20 @@ def check(
                       f"{(m.vehicle.gravity_mps2 / m.vehicle.cable_length_m) ** 0.5:.3f} rad/s)")
         for line in _flight_lines(report, m):
             out.print(line)
+        largest = report.max_real_part
+        if lowered is not None:
+            low, lm = lowered.swing_mode, lowered_mission
+            largest = max(largest, lowered.max_real_part)
+            out.print(f"at the bottom of the lowering (cable {lm.vehicle.cable_length_m:g} m, "
+                      f"hover at ({', '.join(f'{c:g}' for c in lowered.hover_point_m)}) m): "
+                      f"swing mode {low.frequency_radps:.3f} rad/s, damping ratio "
+                      f"{low.damping_ratio:.3f} (pendulum sqrt(g/l) = "
+                      f"{(lm.vehicle.gravity_mps2 / lm.vehicle.cable_length_m) ** 0.5:.3f} "
+                      f"rad/s); {'stable' if lowered.stable else 'UNSTABLE'} (largest real "
+                      f"part {lowered.max_real_part:+.4g} 1/s)")
         out.print(f"verdict: [bold]{verdict}[/bold] (largest real part "
-                      f"{report.max_real_part:+.4g} 1/s)")
-    if not report.stable:
+                      f"{largest:+.4g} 1/s)")
+    if not stable:
         raise typer.Exit(EXIT_FAILED)
 
 

@@ -54,14 +54,17 @@ vehicle:
     load_area_m2: 0.032
 cable: {model: hybrid}         # slack when the parcel rests on the ground
 controller:
-  # gains tuned for this vehicle (the paper's are for a 1 kg quad on a 0.65 m cable): a stiffer
-  # position loop (kp -4 1/s^2: 2 rad/s, just under the pendulum's 2.21) to hold the parcel
-  # against drag without an integrator, swing damping scaled with the tether (-6 m/s on 2 m as
-  # the paper's -2 on 0.65 m), and an attitude loop at sqrt(alpha / J_x) = 12.9 rad/s, well
-  # below the motors' 1 / tau_m = 33 rad/s, with damping ratio 0.7
-  kp: [-4.0, -4.0, -4.0]
-  kd: [-4.0, -4.0, -3.0]
-  k_swing: -6.0
+  # delivery.yaml's gains (kp -4, kd -4, k_swing -6) are unstable once the tether is paid out
+  # past about 5 m (`slung check` of this mission linearises at 2.5 m and at 10.5 m): the paper's
+  # law has one set of gains for every length. These are among the stiffest of a grid (kp -0.5
+  # .. -4, kd -1 .. -4, k_swing -1 .. -30) stable at 2.5, 4, 6, 8 and 10.5 m with the sensors'
+  # 10 ms delay (a stronger k_swing destabilises the attitude loop at 13 rad/s through the
+  # delay): a soft horizontal loop (kp -1: 1 rad/s, the 10.5 m pendulum's 0.97) with strong
+  # swing damping. Without an integrator the parcel sits downwind of its reference (about 0.4 m
+  # in the 3 m/s mean wind alone).
+  kp: [-1.0, -1.0, -4.0]
+  kd: [-1.0, -1.0, -3.0]
+  k_swing: -10.0
   alpha: 5.0
   k_rate: 0.5422               # 2 * 0.7 * sqrt(alpha * J_x)
   rate_hz: 250                 # the attitude loop rate of PX4-class autopilots

@@ -138,6 +138,28 @@ def modes_of(values: np.ndarray, vectors: np.ndarray) -> tuple[tuple[Mode, ...],
     return tuple(modes), swing
 
 
+def lowered_mission(mission: Mission) -> Mission | None:
+    """A delivery mission (issue 19) at the bottom of its lowering, or None for any other: the
+    cable at its longest taut length, l0 + min(lower_m, the final point's height above the
+    ground), the load hanging that much lower below the same quadrotor, held there (a hover
+    reference; the ground, the delivery and its winch target are not part of a linearisation)."""
+    delivery = getattr(mission.reference, "delivery", None)
+    if delivery is None:
+        return None
+    point = hover_point(mission)
+    ground = mission.environment.ground_altitude_m if mission.environment else None
+    drop = delivery.lower_m if ground is None else min(delivery.lower_m, point[2] - ground)
+    length = mission.vehicle.cable_length_m + drop
+    return mission.with_values({
+        "vehicle.cable_length_m": length,
+        "reference": {"kind": "hover", "position_m": [float(point[0]), float(point[1]),
+                                                      float(point[2] - drop)]},
+        "environment.ground_altitude_m": None, "environment.ground": None,
+        "initial_state.load_position_m": [float(point[0]), float(point[1]),
+                                          float(point[2] - drop)],
+    })
+
+
 def check_hover(mission: Mission) -> StabilityReport:
     point = hover_point(mission)
     from slungcli.sim import stability_flight
