@@ -77,9 +77,9 @@ reference:
   timing: {profile: smooth, speed_mps: 2.0, max_accel_mps2: 0.5}
   delivery:
     lower_m: 8.0               # 0.5 m more than the 7.5 m to the ground: it touches down
-    # in moderate turbulence the parcel never hangs within 2 deg for long: 5 deg is a calm
-    # moment, and the swing it starts with decays on the way down (a longer pendulum)
-    settle_swing_deg: 5.0
+    # in moderate turbulence the parcel rarely hangs within 2 deg (over 40 s of waiting in some
+    # winds at 5 deg): 8 deg is a calm moment, and the swing damping works on the way down
+    settle_swing_deg: 8.0
     release: true
     rest_s: 1.0
     climb_m: 3.0
@@ -101,7 +101,7 @@ sensors:
   body_rate_noise_radps: 0.005
   delay_s: 0.01
 sim:
-  duration_s: 75               # the ~21 s path, settling, 17 s of lowering, the release, the climb
+  duration_s: 90               # the 24.7 s path, settling, 16 s of lowering, the release, the climb
   dt_s: 0.001
   log_rate_hz: 100
   seed: 0

@@ -372,21 +372,22 @@ static int winch_after_step(int64_t i, double *x, const double *p, const double 
     int mode = (int)work[W_SLACK];
     if (mode == MODE_TAUT) {
         winch_quad_slots(x);
+    } else if (mode == MODE_RELEASED) {
+        x[6] = 0.0; x[7] = 0.0; x[8] = -1.0;
+        x[9] = 0.0; x[10] = 0.0; x[11] = 0.0;
     } else {
         double d = line_of_slack(x);
-        if (mode != MODE_RELEASED) {
-            double separating = ((x[0] - x[19]) * (x[3] - x[22]) + (x[1] - x[20]) * (x[4] - x[23])
-                                 + (x[2] - x[21]) * (x[5] - x[24]));
-            if (d >= x[29] && separating > x[30] * d) {
-                double impulse, energy;
-                winch_snap_taut(x, p, &impulse, &energy);
-                work[W_SLACK] = 0.0;
-                mode = MODE_TAUT;
-                add_event(events, max_events, carry, i + 1, EV_SNAP, impulse);
-                add_event(events, max_events, carry, i + 1, EV_SNAP_ENERGY, energy);
-                if (impulse > work[W_SNAP_IMPULSE]) work[W_SNAP_IMPULSE] = impulse;
-                work[W_SNAP_ENERGY] = work[W_SNAP_ENERGY] + energy;
-            }
+        double separating = ((x[0] - x[19]) * (x[3] - x[22]) + (x[1] - x[20]) * (x[4] - x[23])
+                             + (x[2] - x[21]) * (x[5] - x[24]));
+        if (d >= x[29] && separating > x[30] * d) {
+            double impulse, energy;
+            winch_snap_taut(x, p, &impulse, &energy);
+            work[W_SLACK] = 0.0;
+            mode = MODE_TAUT;
+            add_event(events, max_events, carry, i + 1, EV_SNAP, impulse);
+            add_event(events, max_events, carry, i + 1, EV_SNAP_ENERGY, energy);
+            if (impulse > work[W_SNAP_IMPULSE]) work[W_SNAP_IMPULSE] = impulse;
+            work[W_SNAP_ENERGY] = work[W_SNAP_ENERGY] + energy;
         }
     }
     int j;

@@ -192,20 +192,23 @@ def winch_after_step(i: int, x: np.ndarray, p: np.ndarray, fp: np.ndarray, work:
     mode = int(work[W_SLACK])
     if mode == MODE_TAUT:
         winch_quad_slots(x)
+    elif mode == MODE_RELEASED:
+        # the hook's line, empty, hangs straight down (no swing is left to measure)
+        x[6], x[7], x[8] = 0.0, 0.0, -1.0
+        x[9], x[10], x[11] = 0.0, 0.0, 0.0
     else:
         d = line_of_slack(x)
-        if mode != MODE_RELEASED:
-            separating = ((x[0] - x[19]) * (x[3] - x[22]) + (x[1] - x[20]) * (x[4] - x[23])
-                          + (x[2] - x[21]) * (x[5] - x[24]))
-            if d >= x[29] and separating > x[30] * d:
-                impulse, energy = winch_snap_taut(x, p)
-                work[W_SLACK] = 0.0
-                mode = MODE_TAUT
-                _event(events, carry, i + 1, 8, impulse)  # rk4.EV_SNAP
-                _event(events, carry, i + 1, 9, energy)  # rk4.EV_SNAP_ENERGY
-                if impulse > work[W_SNAP_IMPULSE]:
-                    work[W_SNAP_IMPULSE] = impulse
-                work[W_SNAP_ENERGY] = work[W_SNAP_ENERGY] + energy
+        separating = ((x[0] - x[19]) * (x[3] - x[22]) + (x[1] - x[20]) * (x[4] - x[23])
+                      + (x[2] - x[21]) * (x[5] - x[24]))
+        if d >= x[29] and separating > x[30] * d:
+            impulse, energy = winch_snap_taut(x, p)
+            work[W_SLACK] = 0.0
+            mode = MODE_TAUT
+            _event(events, carry, i + 1, 8, impulse)  # rk4.EV_SNAP
+            _event(events, carry, i + 1, 9, energy)  # rk4.EV_SNAP_ENERGY
+            if impulse > work[W_SNAP_IMPULSE]:
+                work[W_SNAP_IMPULSE] = impulse
+            work[W_SNAP_ENERGY] = work[W_SNAP_ENERGY] + energy
     for j in range(N_FLIGHT_STATE):
         if not math.isfinite(x[j]):
             return _ST_NON_FINITE
