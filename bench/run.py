@@ -1,5 +1,5 @@
-"""`make bench`: every speed, memory and size figure of issues 3, 4, 8, 10 and 11, then one table
-with the targets.
+"""`make bench`: every speed, memory and size figure of issues 3, 4, 8, 10, 11 and 19, then one
+table with the targets.
 
 Runs bench_sim.py (the `slung sim` process, the kernel against its Python reference, the long
 hover, the log of the real run, where the time goes), bench_log.py (the log encoder on a
@@ -33,6 +33,7 @@ import bench_analyze  # noqa: E402  (bench/ is not a package)
 import bench_flight  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_sweep  # noqa: E402
+import bench_winch  # noqa: E402
 from bench_sim import Figure  # noqa: E402
 
 
@@ -158,6 +159,7 @@ def main() -> int:
           f"{platform.machine()}; {load_text()}")
     figures = bench_sim.run(quick=args.quick)
     figures += bench_flight.run(quick=args.quick)
+    figures += bench_winch.run(quick=args.quick)
     figures += log_figures()
     figures += size_figures()
     figures.append(help_figure(5 if args.quick else 11))
