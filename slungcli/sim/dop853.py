@@ -71,7 +71,7 @@ class HeldStepper:
     def __init__(self, p: np.ndarray, rtol: float = RTOL, atol: float = ATOL,
                  min_substeps: int = 1, fp: np.ndarray | None = None) -> None:
         """fp: the real flight's parameters (sim/flight.py): the stepper then integrates
-        `flight_derivative` on the 29-state vector (`held_flight_step`)."""
+        `flight_derivative` on the N_FLIGHT_STATE vector (`held_flight_step`)."""
         from scipy.integrate import DOP853
 
         self.rtol, self.atol = rtol, atol
@@ -139,10 +139,10 @@ class HeldStepper:
             def f(s: int, *_held) -> None:
                 plant(in_p[s], up, sp, wp, self._slack, pp, fpp, out_p[s])
         else:
-            from slungcli.sim.flight_plant import flight_derivative
+            from slungcli.sim.winch import any_flight_derivative
 
             def f(s: int, *_held) -> None:
-                flight_derivative(inputs_a[s], self._u, self._speed_cmd, self._wind,
+                any_flight_derivative(inputs_a[s], self._u, self._speed_cmd, self._wind,
                                   self._slack, self.p, fp, self._rows[1 + s])
 
         self._f = f

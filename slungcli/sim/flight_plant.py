@@ -35,7 +35,6 @@ from slungcli.sim.flight import (
     FP_SIG_RATE,
     FP_SIG_VEL,
     FP_TAU_S,
-    FP_WINCH,
 )
 from slungcli.sim.model import (
     P_G,
@@ -110,12 +109,8 @@ def flight_derivative(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray, wind:
                       slack: int, p: np.ndarray, fp: np.ndarray, dx: np.ndarray) -> None:
     """dx/dt of the 29 states with the control u and the rotor commands held, the wind (6:
     at the quadrotor, at the load) held, the cable taut (slack 0) or slack (1); writes dx.
-    With the winch or the ground contact (issue 19), sim/winch.py's (slack: its mode)."""
-    if fp[FP_WINCH] != 0.0:
-        from slungcli.sim.winch import winch_flight_derivative
-
-        winch_flight_derivative(x, u, speed_cmd, wind, slack, p, fp, dx)
-        return
+    With the winch or the ground contact (issue 19) the plant is sim/winch.py's
+    (`winch.any_flight_derivative` picks it)."""
     thrust_n, tau_x, tau_y, tau_z = wrench(x, u, fp)
     l = p[P_L]
     vqx, vqy, vqz = quad_velocity_of(x, slack, l)

@@ -63,7 +63,6 @@ from slungcli.sim.flight import (
     W_UPDATES,
 )
 from slungcli.sim.flight_plant import (
-    flight_derivative,
     line_of_slack,
     load_force,
     measure,
@@ -81,7 +80,7 @@ from slungcli.sim.model import (
     normalise_constraints,
     plant_derivative,
 )
-from slungcli.sim.winch import winch_tension_n
+from slungcli.sim.winch import any_flight_derivative, winch_tension_n
 
 MODE_TABLE, MODE_WAYPOINTS = 0, 1
 # kernel event codes
@@ -366,21 +365,22 @@ FlightStep = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, np.n
 
 
 def flight_rk4_stepper() -> FlightStep:
-    """RK4 of `flight_derivative` over one step, with its own work buffers."""
+    """RK4 of `flight_derivative` over one step (sim/winch.py's with a winch or a ground
+    contact), with its own work buffers."""
     k1, k2, k3, k4, xt = (np.zeros(N_FLIGHT_STATE) for _ in range(5))
 
     def step(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray, wind: np.ndarray, slack: int,
              p: np.ndarray, fp: np.ndarray, dt: float) -> None:
-        flight_derivative(x, u, speed_cmd, wind, slack, p, fp, k1)
+        any_flight_derivative(x, u, speed_cmd, wind, slack, p, fp, k1)
         for j in range(N_FLIGHT_STATE):
             xt[j] = x[j] + 0.5 * dt * k1[j]
-        flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k2)
+        any_flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k2)
         for j in range(N_FLIGHT_STATE):
             xt[j] = x[j] + 0.5 * dt * k2[j]
-        flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k3)
+        any_flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k3)
         for j in range(N_FLIGHT_STATE):
             xt[j] = x[j] + dt * k3[j]
-        flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k4)
+        any_flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k4)
         for j in range(N_FLIGHT_STATE):
             x[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 

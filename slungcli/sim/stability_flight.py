@@ -178,7 +178,7 @@ class _Loop:
 
     def f(self, d: np.ndarray, w: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The reduced derivative (n) with rotor speeds w and the held input v."""
-        from slungcli.sim.flight_plant import flight_derivative
+        from slungcli.sim.winch import any_flight_derivative
 
         x = self._state(d)
         if self.rotors:
@@ -186,7 +186,7 @@ class _Loop:
             speed_cmd, self.u[6:10] = v, 0.0
         else:
             speed_cmd, self.u[6:10] = self.cmd, v
-        flight_derivative(x, self.u, speed_cmd, self.wind, 0, self.p, self.fp, self.dx)
+        any_flight_derivative(x, self.u, speed_cmd, self.wind, 0, self.p, self.fp, self.dx)
         out = self.reduced_derivative(x, self.dx[:19])
         return np.concatenate([out, self.dx[25:29]]) if self.rotors else out
 

@@ -33,10 +33,11 @@ from slungcli.sim.flight import (
     FP_ROTORS,
     FP_STEP_S,
     FP_TAU_S,
+    FP_WINCH,
     FP_WINCH_ACCEL,
     FP_WINCH_TAU,
 )
-from slungcli.sim.flight_plant import load_force, quad_drag, wrench
+from slungcli.sim.flight_plant import flight_derivative, load_force, quad_drag, wrench
 from slungcli.sim.model import P_G, P_ML, P_MQ, attitude_derivative, body_z_axis, cross
 
 MODE_TAUT, MODE_SLACK, MODE_GROUND, MODE_RELEASED = 0, 1, 2, 3
@@ -205,6 +206,18 @@ def winch_flight_derivative(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray,
         for j in range(4):
             dx[25 + j] = 0.0
     dx[29], dx[30], dx[31] = ld, ldd, 0.0
+
+
+def any_flight_derivative(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray,
+                          wind: np.ndarray, slack: int, p: np.ndarray, fp: np.ndarray,
+                          dx: np.ndarray) -> None:
+    """The real flight's derivative: this module's where fp[FP_WINCH] is on (slack: the cable's
+    mode), else flight_plant.flight_derivative (the C kernel's slung_flight_derivative picks the
+    same way)."""
+    if fp[FP_WINCH] != 0.0:
+        winch_flight_derivative(x, u, speed_cmd, wind, slack, p, fp, dx)
+    else:
+        flight_derivative(x, u, speed_cmd, wind, slack, p, fp, dx)
 
 
 def winch_snap_taut(x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
