@@ -345,7 +345,7 @@ def test_a_quadrotor_touching_the_ground_still_crashes() -> None:
 
 
 def _everything_delivered():
-    """The hover delivery with rotors, drag, wind, turbulence and sensors."""
+    """The hover delivery with rotors, drag, wind, turbulence, sensors and a bouncing load."""
     return _hover_delivery(**{
         "vehicle.rotors": {"layout": "x", "arm_length_m": 0.325, "thrust_coefficient": 4.06e-5,
                            "torque_coefficient": 8.7e-7, "min_speed_radps": 100.0,
@@ -354,6 +354,7 @@ def _everything_delivered():
                          "load_drag_coefficient": 1.05, "load_area_m2": 0.032},
         "environment.wind": {"mean_mps": [2.0, 1.0, 0.0],
                              "turbulence": {"intensity": "light"}},
+        "environment.ground": {"friction": 0.5, "restitution": 0.3},
         "sensors": {"position_noise_m": 0.01, "velocity_noise_mps": 0.03,
                     "cable_direction_noise_rad": 0.01, "attitude_noise_rad": 0.002,
                     "body_rate_noise_radps": 0.005, "delay_s": 0.01},
@@ -468,3 +469,15 @@ def test_check_linearises_a_delivery_also_at_its_longest_cable(call_slung) -> No
     code, out, err = call_slung("check", REPO / "slungcli/missions/winch-delivery.yaml")
     assert code == 0, err
     assert "at the bottom of the lowering (cable 10 m" in " ".join(out.split())
+
+
+def test_a_bouncing_load_comes_to_rest_and_is_released() -> None:
+    """Restitution 0.5: the load touching down at 0.5 m/s rebounds at 0.25 m/s (up
+    0.25^2 / 2g = 3.2 mm), each bounce half the last, until a rebound slower than g dt rests."""
+    r = simulate(_hover_delivery(**{"environment.ground.restitution": 0.5,
+                                    "sim.duration_s": 9.0, "sim.log_rate_hz": 1000.0})).record
+    names = [e.name for e in r.events]
+    assert names.count("touchdown") == 1 and "release" in names
+    k = int(np.argmax(r.load_position_m[:, 2] <= 0.0))
+    hop = np.max(r.load_position_m[k:k + 200, 2])
+    assert abs(hop - 0.25 ** 2 / (2 * G)) < 2e-4, hop

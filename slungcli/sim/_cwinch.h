@@ -296,12 +296,12 @@ static inline void set_phase(double *work, int64_t step, int phase, double *even
 }
 
 /* delivery._touchdown */
-static void winch_touchdown(int64_t step, double *x, const double *fp, double *work,
-                            double *events, int64_t max_events, int64_t *carry) {
+static void winch_touchdown(int64_t step, double *x, const double *p, const double *fp,
+                            double *work, double *events, int64_t max_events, int64_t *carry) {
     double speed = sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5]);
     x[2] = fp[FP_GROUND_Z];
     double bounce = -fp[FP_RESTITUTION] * x[5];
-    if (bounce > 0.0) {
+    if (bounce > p[P_G] * fp[FP_STEP_S]) {
         x[5] = bounce;
         work[W_SLACK] = (double)MODE_SLACK;
     } else {
@@ -403,7 +403,7 @@ static int winch_after_step(int64_t i, double *x, const double *p, const double 
             }
         } else if (mode != MODE_RELEASED && x[2] <= ground) {
             if (fp[FP_CONTACT] == 0.0) return ST_CRASHED_LOAD;
-            winch_touchdown(i + 1, x, fp, work, events, max_events, carry);
+            winch_touchdown(i + 1, x, p, fp, work, events, max_events, carry);
         }
     }
     if (fp[FP_DELIVERY] != 0.0) winch_phases(i + 1, x, fp, work, events, max_events, carry);

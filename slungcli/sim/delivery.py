@@ -68,7 +68,7 @@ from slungcli.sim.flight import (
     W_WINCH_SATURATED,
 )
 from slungcli.sim.flight_plant import line_of_slack
-from slungcli.sim.model import P_L, P_ML, normalise_constraints
+from slungcli.sim.model import P_G, P_L, P_ML, normalise_constraints
 from slungcli.sim.winch import (
     MODE_GROUND,
     MODE_RELEASED,
@@ -223,7 +223,7 @@ def winch_after_step(i: int, x: np.ndarray, p: np.ndarray, fp: np.ndarray, work:
         elif mode != MODE_RELEASED and x[2] <= ground:
             if fp[FP_CONTACT] == 0.0:
                 return _ST_CRASHED_LOAD
-            _touchdown(i + 1, x, fp, work, events, carry)
+            _touchdown(i + 1, x, p, fp, work, events, carry)
     if fp[FP_DELIVERY] != 0.0:
         _phases(i + 1, x, fp, work, events, carry)
     if stop_on_load_above and work[W_SLACK] == 0.0 and x[8] > 0.0:
@@ -236,16 +236,18 @@ def winch_after_step(i: int, x: np.ndarray, p: np.ndarray, fp: np.ndarray, work:
     return _ST_RUNNING
 
 
-def _touchdown(step: int, x: np.ndarray, fp: np.ndarray, work: np.ndarray, events: np.ndarray,
-               carry: np.ndarray) -> None:
-    """The load reaches the ground (it was taut or flying): an inelastic contact along z with
-    restitution e (v_z -> -e v_z); it rests (MODE_GROUND) unless it bounces. The first contact
+def _touchdown(step: int, x: np.ndarray, p: np.ndarray, fp: np.ndarray, work: np.ndarray,
+               events: np.ndarray, carry: np.ndarray) -> None:
+    """The load reaches the ground (it was taut or flying): a contact along z with restitution
+    e (v_z -> -e v_z); it rests (MODE_GROUND) unless it rebounds faster than g dt. The first contact
     is the touchdown (speed, position); outside a delivery's lowering and rest it is also
     reported."""
     speed = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
     x[2] = fp[FP_GROUND_Z]
     bounce = -fp[FP_RESTITUTION] * x[5]
-    if bounce > 0.0:
+    # a rebound slower than gravity takes away in one step rests instead (else the bounces
+    # would shrink geometrically without end and the load would never rest)
+    if bounce > p[P_G] * fp[FP_STEP_S]:
         x[5] = bounce
         work[W_SLACK] = float(MODE_SLACK)
     else:
