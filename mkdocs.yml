@@ -28,10 +28,8 @@ nav:
   - Models: models.md
   - Metrics: metrics.md
   - Input shaping: shaping.md
+  - Delivery: delivery.md
   - The log: log.md
   - Python API: api.md
   - Performance: performance.md
   - Code layout: layout.md
-# Pages other work may add; put each in the nav above once its file is in docs/ (a nav entry
-# for a file that does not exist fails --strict; a page not in the nav still builds):
-#   - Delivery: delivery.md

@@ -1,4 +1,4 @@
-"""`make bench`: every speed, memory and size figure of issues 3, 4, 8, 10, 11 and 15, then one
+"""`make bench`: every speed, memory and size figure of issues 3, 4, 8, 10, 11, 15, 18 and 19, then one
 table with the targets.
 
 Runs bench_sim.py (the `slung sim` process, the kernel against its Python reference, the long
@@ -36,6 +36,7 @@ import bench_flight  # noqa: E402
 import bench_log  # noqa: E402
 import bench_sim  # noqa: E402
 import bench_sweep  # noqa: E402
+import bench_winch  # noqa: E402
 from bench_sim import Figure, load_text  # noqa: E402
 
 
@@ -123,6 +124,7 @@ def main() -> int:
     figures = bench_sim.run(quick=args.quick)
     figures += bench_flight.run(quick=args.quick)
     figures += bench_log.run(quick=args.quick, memory=not args.quick)
+    figures += bench_winch.run(quick=args.quick)
     figures.append(help_figure(5 if args.quick else 11))
     figures += bench_analyze.run(quick=args.quick, memory=not args.quick)
     figures += bench_sweep.run(quick=args.quick)

@@ -891,6 +891,9 @@ def test_every_other_check_is_enforced(mission_dict) -> None:
         "resolve_shaped_timing": [("set", "reference.timing", {
             "profile": "shaped", "speed_mps": 1.0, "max_accel_mps2": 1.0, "shaper": "ei",
             "swing_frequency_radps": 6.0, "swing_damping_ratio": 0.85})],
+        # issue 19's keys (tests/test_mission_winch.py has their cases)
+        "_check_winch": [("set", "vehicle.winch", {"min_length_m": 2.0, "max_length_m": 1.0})],
+        "_check_delivery": [("set", "reference.delivery", {"lower_m": 1.0})],
     }
     assert set(breaks) == {check.__name__ for _d, check in OTHER_CHECKS}
     for name, edits in breaks.items():

@@ -49,16 +49,24 @@ enum { FP_ON, FP_ROTORS, FP_DRAG, FP_HYBRID, FP_WIND, FP_TURBULENCE, FP_SENSORS,
        FP_PLUS, FP_ARM_M, FP_KT, FP_KM, FP_WMIN, FP_WMAX, FP_TAU_S, FP_CQX, FP_CQY, FP_CQZ,
        FP_LOAD_DRAG, FP_RHO, FP_GROUND_Z, FP_CONTROL_EVERY, FP_DELAY_STEPS, FP_SIG_POS,
        FP_SIG_VEL, FP_SIG_DIR, FP_SIG_ATT, FP_SIG_RATE, FP_ROTOR_KD = 31, FP_ROTOR_KZ = 32 };
-#define N_FLIGHT_STATE 29
+/* issue 19 (the winch, the ground contact, the delivery): after the wind's direction, 33, 34 */
+enum { FP_WINCH = 35, FP_WINCH_MIN, FP_WINCH_MAX, FP_WINCH_RATE, FP_WINCH_ACCEL, FP_WINCH_TAU,
+       FP_CONTACT, FP_FRICTION, FP_RESTITUTION, FP_DELIVERY, FP_LOWER_M, FP_SETTLE_COS,
+       FP_RELEASE, FP_REST_STEPS, FP_CLIMB_M, FP_FINAL_STEP, FP_CLIMB_STEPS, FP_RELEASED_STEPS,
+       FP_STEP_S };
+#define N_FLIGHT_STATE 32
 #define N_SENSOR_NOISE 18
 #define N_MEASURED 22
 enum { L_TAUT, L_DISTANCE, L_SLACK_S, L_SLACK_STARTS, L_SNAP_IMPULSE_MAX, L_ENERGY_LOST,
        L_SPEED_CMD, L_SPEED = 10, L_SATURATED = 14, L_SATURATED_S, L_SPEED_MAX, L_THRUST,
        L_TORQUE, L_WIND_QUAD = 21, L_WIND_LOAD = 24, L_MEAS_POSITION = 27,
        L_MEAS_VELOCITY = 30, L_MEAS_DIRECTION = 33, L_MEAS_ATTITUDE = 36, L_MEAS_RATE = 40,
-       L_QUAD_POSITION = 43, L_QUAD_VELOCITY = 46, N_FLIGHT_LOG = 49 };
+       L_QUAD_POSITION = 43, L_QUAD_VELOCITY = 46, L_WINCH_LENGTH = 49, L_WINCH_RATE,
+       L_WINCH_COMMAND, L_WINCH_SATURATED, L_PHASE, L_CONTACT, N_FLIGHT_LOG };
 enum { W_TURB = 0, W_TURB_OUT = 5, W_U = 8, W_SPEED_CMD = 18, W_SATURATED = 22, W_SLACK,
-       W_UPDATES, W_MEASURED, W_COUNTDOWN = 47, W_RING, W_SNAP_IMPULSE, W_SNAP_ENERGY };
+       W_UPDATES, W_MEASURED, W_COUNTDOWN = 47, W_RING, W_SNAP_IMPULSE, W_SNAP_ENERGY,
+       W_WINCH_RAW, W_WINCH_SATURATED, W_PHASE, W_PHASE_STEP, W_LENGTH_START, W_LENGTH_TARGET,
+       W_HOLD, W_TOUCH_STEP = 60, W_PC, W_STEP = 80, W_GROUND_REPORTED };
 
 static inline void cross(double ax, double ay, double az, double bx, double by, double bz,
                          double *cx, double *cy, double *cz) {
@@ -302,6 +310,7 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
     const double *fp = fl ? fl->fp : NULL;
     double *work = fl ? fl->work : NULL;
     int hybrid = fl ? fp[FP_HYBRID] != 0.0 : 0;
+    int winch = fl ? fp[FP_WINCH] != 0.0 : 0; /* issue 19: _cwinch.h */
     int64_t noise_row0 = fl ? fl->noise_row0 : 0;
     double l = p[P_L];
     int64_t last = step_end < n_steps + 1 ? step_end : n_steps + 1;
@@ -345,6 +354,9 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
             flight_wrench(x, u, fp, &thrust, &tau_x, &tau_y, &tau_z);
             if (work[W_SLACK] != 0.0) {
                 tension = 0.0;
+            } else if (winch) {
+                tension = winch_tension(x, thrust, wind, p, fp);
+                if (hybrid && tension <= 0.0) work[W_SLACK] = 1.0;
             } else {
                 double dq[3], flf[3];
                 int has_dq = quad_air_force(x, x[22], x[23], x[24], wind, fp, dq);
@@ -425,9 +437,11 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
             for (j = 0; j < 9; j++) log_ref[9 * n + j] = ref[j];
             log_phase[n] = phase;
             log_tension[n] = tension;
-            if (fl)
+            if (fl) {
                 flight_sample(fl->log_flight + N_FLIGHT_LOG * n, x, wind, thrust, tau_x, tau_y,
                               tau_z, work);
+                if (winch) winch_sample(fl->log_flight + N_FLIGHT_LOG * n, x, work);
+            }
             carry[C_LOGGED] = n + 1;
         }
         carry[C_STEP] = i;
@@ -436,6 +450,11 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
         if (!fl) {
             rk4_step(x, u, p, dt, k1, k2, k3, k4, xt);
             status = check_state(x, p, tolerances[T_STOP_ABOVE] != 0.0);
+        } else if (winch) {
+            flight_rk4_step(x, u, work + W_SPEED_CMD, wind, (int)work[W_SLACK], p, fp, dt, k1,
+                            k2, k3, k4, xt);
+            status = winch_after_step(i, x, p, fp, work, events, max_events, carry,
+                                      tolerances[T_STOP_ABOVE] != 0.0);
         } else {
             if (work[W_SLACK] != 0.0)
                 for (j = 0; j < N_FLIGHT_STATE; j++) x0[j] = x[j];

@@ -167,7 +167,9 @@ def load_force(x: np.ndarray, wind: np.ndarray, fp: np.ndarray
 def flight_derivative(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray, wind: np.ndarray,
                       slack: int, p: np.ndarray, fp: np.ndarray, dx: np.ndarray) -> None:
     """dx/dt of the 29 states with the control u and the rotor commands held, the wind (6:
-    at the quadrotor, at the load) held, the cable taut (slack 0) or slack (1); writes dx."""
+    at the quadrotor, at the load) held, the cable taut (slack 0) or slack (1); writes dx.
+    With the winch or the ground contact (issue 19) the plant is sim/winch.py's
+    (`winch.any_flight_derivative` picks it)."""
     thrust_n, tau_x, tau_y, tau_z = wrench(x, u, fp)
     l = p[P_L]
     vqx, vqy, vqz = quad_velocity_of(x, slack, l)
@@ -205,6 +207,7 @@ def flight_derivative(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray, wind:
     else:
         for j in range(4):
             dx[25 + j] = 0.0
+    dx[29], dx[30], dx[31] = 0.0, 0.0, 0.0  # issue 19's winch slots: fixed here
 
 
 def taut_tension_n(x: np.ndarray, thrust_n: float,

@@ -17,6 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from slungcli.sim.control import N_CONTROL, control
+from slungcli.sim.delivery import winch_after_step, winch_control, winch_sample
 from slungcli.sim.flight import (
     FP_CONTROL_EVERY,
     FP_GROUND,
@@ -25,6 +26,7 @@ from slungcli.sim.flight import (
     FP_ROTORS,
     FP_SENSORS,
     FP_TURBULENCE,
+    FP_WINCH,
     L_DISTANCE,
     L_ENERGY_LOST,
     L_MEAS_ATTITUDE,
@@ -61,7 +63,6 @@ from slungcli.sim.flight import (
     W_UPDATES,
 )
 from slungcli.sim.flight_plant import (
-    flight_derivative,
     line_of_slack,
     load_force,
     measure,
@@ -79,6 +80,7 @@ from slungcli.sim.model import (
     normalise_constraints,
     plant_derivative,
 )
+from slungcli.sim.winch import any_flight_derivative, winch_tension_n
 
 MODE_TABLE, MODE_WAYPOINTS = 0, 1
 # kernel event codes
@@ -184,6 +186,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
         fstep = fl.step if fl.step is not None else flight_rk4_stepper()
         fp, work = fl.fp, fl.work
         hybrid = fp[FP_HYBRID] != 0.0
+        winch = fp[FP_WINCH] != 0.0  # issue 19: sim/winch.py, sim/delivery.py
         noise_row0 = fl.noise_row0
         wind = np.zeros(6)
         x0, trial = np.zeros(N_FLIGHT_STATE), np.zeros(N_FLIGHT_STATE)  # a slack step's start
@@ -224,6 +227,10 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             thrust, tau_x, tau_y, tau_z = wrench(x, u, fp)
             if work[W_SLACK] != 0.0:
                 tension = 0.0
+            elif winch:
+                tension = winch_tension_n(x, thrust, wind, p, fp)
+                if hybrid and tension <= 0.0:
+                    work[W_SLACK] = 1.0
             else:
                 vqx, vqy, vqz = x[22], x[23], x[24]
                 tension = taut_tension_n(x, thrust, quad_air_force(x, vqx, vqy, vqz, wind, fp),
@@ -317,13 +324,19 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             step(x, u, p, dt)  # the C kernel: rk4_step(x, u, p, dt, k1, k2, k3, k4, xt)
             status = _check_state(x, p, tolerances[T_STOP_ABOVE] != 0.0)
         else:
-            if work[W_SLACK] != 0.0:
-                for j in range(N_FLIGHT_STATE):
-                    x0[j] = x[j]
-            fstep(x, u, work[W_SPEED_CMD], wind, slack, p, fp, dt)
-            status = _flight_after_step(i, x, p, fl, events, carry,
-                                        tolerances[T_STOP_ABOVE] != 0.0,
-                                        (x0, u, wind, dt, fstep, trial))
+            if winch:
+                # the cable's mode (winch.MODE_*): taut, slack, load on the ground, released
+                fstep(x, u, work[W_SPEED_CMD], wind, int(work[W_SLACK]), p, fp, dt)
+                status = winch_after_step(i, x, p, fp, work, events, carry,
+                                          tolerances[T_STOP_ABOVE] != 0.0)
+            else:
+                if work[W_SLACK] != 0.0:
+                    for j in range(N_FLIGHT_STATE):
+                        x0[j] = x[j]
+                fstep(x, u, work[W_SPEED_CMD], wind, slack, p, fp, dt)
+                status = _flight_after_step(i, x, p, fl, events, carry,
+                                            tolerances[T_STOP_ABOVE] != 0.0,
+                                            (x0, u, wind, dt, fstep, trial))
         if status != ST_RUNNING:
             carry[C_STATUS] = status
             carry[C_STEP] = i + 1
@@ -357,21 +370,22 @@ FlightStep = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, np.n
 
 
 def flight_rk4_stepper() -> FlightStep:
-    """RK4 of `flight_derivative` over one step, with its own work buffers."""
+    """RK4 of `flight_derivative` over one step (sim/winch.py's with a winch or a ground
+    contact), with its own work buffers."""
     k1, k2, k3, k4, xt = (np.zeros(N_FLIGHT_STATE) for _ in range(5))
 
     def step(x: np.ndarray, u: np.ndarray, speed_cmd: np.ndarray, wind: np.ndarray, slack: int,
              p: np.ndarray, fp: np.ndarray, dt: float) -> None:
-        flight_derivative(x, u, speed_cmd, wind, slack, p, fp, k1)
+        any_flight_derivative(x, u, speed_cmd, wind, slack, p, fp, k1)
         for j in range(N_FLIGHT_STATE):
             xt[j] = x[j] + 0.5 * dt * k1[j]
-        flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k2)
+        any_flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k2)
         for j in range(N_FLIGHT_STATE):
             xt[j] = x[j] + 0.5 * dt * k2[j]
-        flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k3)
+        any_flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k3)
         for j in range(N_FLIGHT_STATE):
             xt[j] = x[j] + dt * k3[j]
-        flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k4)
+        any_flight_derivative(xt, u, speed_cmd, wind, slack, p, fp, k4)
         for j in range(N_FLIGHT_STATE):
             x[j] = x[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
@@ -414,11 +428,19 @@ def _flight_inputs(i: int, x: np.ndarray, ref: np.ndarray, p: np.ndarray, dt: fl
         work[W_RING] = pos  # now also the row of the view FP_DELAY_STEPS steps ago
     if update:
         u = work[W_U]
+        winch = fp[FP_WINCH] != 0.0
         if sensors:
             measured = work[W_MEASURED]
-            measure(fl.ring[int(work[W_RING])], fl.sensor_noise[int(work[W_UPDATES]) - noise_row0],
-                    fp, fl.pc[P_L], measured)
-            control(measured, ref, fl.pc, u)
+            noise = fl.sensor_noise[int(work[W_UPDATES]) - noise_row0]
+            # with a winch the controller's length is the encoder's
+            measure(fl.ring[int(work[W_RING])], noise, fp, x[29] if winch else fl.pc[P_L],
+                    measured)
+            if winch:
+                winch_control(x, ref, measured, noise, fp, work, u)
+            else:
+                control(measured, ref, fl.pc, u)
+        elif winch:
+            winch_control(x, ref, x, None, fp, work, u)
         else:
             control(x, ref, fl.pc, u)
         if fp[FP_ROTORS] != 0.0:
@@ -482,6 +504,8 @@ def _flight_sample(row: np.ndarray, x: np.ndarray, wind: np.ndarray, thrust: flo
         row[L_QUAD_VELOCITY.start + j] = x[22 + j]
     for j in range(4):
         row[L_MEAS_ATTITUDE.start + j] = work[W_MEASURED.start + 12 + j]
+    if fl.fp[FP_WINCH] != 0.0:
+        winch_sample(row, x, work)
 
 
 def _flight_after_step(i: int, x: np.ndarray, p: np.ndarray, fl: Flight, events: np.ndarray,

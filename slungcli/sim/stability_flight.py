@@ -176,12 +176,13 @@ class _Loop:
         from slungcli.sim.flight_plant import quad_slots_from_taut
 
         self.x[:19] = self.full_state(self.point, d[:15])
+        self.x[29] = self.l_true  # the winch's length (issue 19), at rest
         quad_slots_from_taut(self.x, self.l_true)
         return self.x
 
     def f(self, d: np.ndarray, w: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The reduced derivative (n) with rotor speeds w and the held input v."""
-        from slungcli.sim.flight_plant import flight_derivative
+        from slungcli.sim.winch import any_flight_derivative
 
         x = self._state(d)
         if self.rotors:
@@ -189,7 +190,7 @@ class _Loop:
             speed_cmd, self.u[6:10] = v, 0.0
         else:
             speed_cmd, self.u[6:10] = self.cmd, v
-        flight_derivative(x, self.u, speed_cmd, self.wind, 0, self.p, self.fp, self.dx)
+        any_flight_derivative(x, self.u, speed_cmd, self.wind, 0, self.p, self.fp, self.dx)
         out = self.reduced_derivative(x, self.dx[:19])
         return np.concatenate([out, self.dx[25:29]]) if self.rotors else out
 
