@@ -119,6 +119,7 @@ RUNS = {
     "delivery": lambda: _short(load_mission(MISSIONS / "delivery.yaml"), 1.0),
     "hover-gust": lambda: _short(load_mission(MISSIONS / "hover-gust.yaml"), 1.0),
     "slack-snap": lambda: _short(load_mission(MISSIONS / "slack-snap.yaml"), 3.0),
+    "winch-delivery": lambda: _short(load_mission(MISSIONS / "winch-delivery.yaml"), 1.0),
 }
 
 

@@ -103,6 +103,9 @@ PLOTS: tuple[PlotSpec, ...] = (
     PlotSpec("Plot!motors", "Rotor speeds", "rad/s", tuple(
         _one(f"motors.speed_radps[{k}]", f"rotor {k + 1}") for k in range(4))),
     PlotSpec("Plot!wind", "Wind at the quadrotor", "m/s", _xyz("wind.at_quad", "wind")),
+    PlotSpec("Plot!winch", "Winch", "m, m/s", (
+        _one("winch.length_m", "cable length"), _one("winch.rate_mps", "rate (out > 0)"),
+        _one("winch.command_mps", "rate command"))),
 )
 
 
@@ -228,17 +231,9 @@ def layout_json(layout: Mapping[str, Any]) -> str:
 
 
 def log_features(stream: BinaryIO) -> tuple[str, ...]:
-    """The real-flight features of a slung log (its `slung.scene` metadata), LogError for a
-    file that is not a complete slung log of format 3."""
-    from slungcli.log.reader import _scene_values
-    from slungcli.log.reader_summary import _open
-    from slungcli.log.schemas import LOG_FORMAT, LogError
+    """The real-flight features of a slung log, read as `slung analyze` reads it (LogError for
+    a file that is not a complete, intact slung log)."""
+    from slungcli.log.reader import read_run
+    from slungcli.log.record import features_of
 
-    _, _, metadata = _open(stream)
-    scene = metadata.get("slung.scene")
-    if scene is None:
-        raise LogError("not a slung run log: the MCAP file has no 'slung.scene' metadata")
-    if scene.get("log_format") != LOG_FORMAT:
-        raise LogError(f"a format-{scene.get('log_format', '1')} log: its message paths are "
-                       f"not those of format {LOG_FORMAT} (rewrite it: slung sim LOG -o NEW)")
-    return _scene_values(scene)["features"]
+    return features_of(read_run(stream, topics=["/sample"]))
