@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pytest
 
-from slungcli.sim import control, flight, model, rk4, rotors, wind
+from slungcli.sim import control, delivery, flight, model, rk4, rotors, wind, winch
 
 SIM = Path(__file__).resolve().parents[1] / "slungcli" / "sim"
 SOURCES = sorted(SIM.glob("_c*.[ch]"))
-PYTHON = (flight, rk4, model, control, rotors, wind)
+PYTHON = (flight, rk4, model, control, rotors, wind, winch, delivery)
 
 
 def _enums(text: str) -> dict[str, int]:
