@@ -129,10 +129,12 @@ def png_size(path: Path) -> tuple[int, int]:
 
 
 def copy_log(src: Path, dst: Path, drop_topics: frozenset[str] = frozenset(),
-             edit_metadata: Any = None) -> Path:
+             edit_metadata: Any = None, keep_message: Any = None,
+             keep_attachments: tuple[str, ...] | None = None) -> Path:
     """Rewrite a log with mcap's own Writer, leaving out `drop_topics`: same schemas, channels,
     messages, metadata and attachments otherwise (`edit_metadata(name, dict) -> dict` may
-    change a metadata record)."""
+    change a metadata record, `keep_message(topic, log_time) -> bool` drop messages,
+    `keep_attachments` name the attachments kept)."""
     with src.open("rb") as fin, dst.open("wb") as fout:
         reader = make_reader(fin)
         header, summary = reader.get_header(), reader.get_summary()
@@ -144,7 +146,8 @@ def copy_log(src: Path, dst: Path, drop_topics: frozenset[str] = frozenset(),
                                                  schemas[c.schema_id], dict(c.metadata))
                     for cid, c in summary.channels.items() if c.topic not in drop_topics}
         for _, channel, message in reader.iter_messages(log_time_order=False):
-            if channel.id in channels:
+            if channel.id in channels and (keep_message is None or keep_message(
+                    channel.topic, message.log_time)):
                 writer.add_message(channels[channel.id], message.log_time, message.data,
                                    message.publish_time, message.sequence)
         for record in reader.iter_metadata():
@@ -153,8 +156,9 @@ def copy_log(src: Path, dst: Path, drop_topics: frozenset[str] = frozenset(),
                 data = edit_metadata(record.name, data)
             writer.add_metadata(record.name, data)
         for attachment in reader.iter_attachments():
-            writer.add_attachment(attachment.create_time, attachment.log_time, attachment.name,
-                                  attachment.media_type, attachment.data)
+            if keep_attachments is None or attachment.name in keep_attachments:
+                writer.add_attachment(attachment.create_time, attachment.log_time,
+                                      attachment.name, attachment.media_type, attachment.data)
         writer.finish()
     return dst
 
@@ -1073,39 +1077,11 @@ def test_stability_false_fails_and_a_contradiction_is_refused(call_slung, logs: 
 def test_a_log_cut_short_is_refused(call_slung, logs: Logs, tmp_path: Path) -> None:
     """Issue 16, 7: a log with fewer samples than its run simulated (cut at 0.5 s of 3 s, or
     down to 0, 1 or 2 samples) passed; now refused, naming both counts."""
-    from mcap.reader import make_reader
-    from mcap.writer import Writer
+    from slungcli.log.schemas import EPOCH_NS
 
-    for keep_s in (0.5, 0.0, 0.01, 0.02, None):
-        with logs.s1.open("rb") as fin:
-            reader = make_reader(fin)
-            summary = reader.get_summary()
-            out = tmp_path / f"cut-{keep_s}.mcap"
-            with out.open("wb") as fout:
-                writer = Writer(fout)
-                writer.start()
-                ids = {}
-                for cid, c in summary.channels.items():
-                    s = summary.schemas[c.schema_id]
-                    ids[cid] = writer.register_channel(
-                        c.topic, c.message_encoding,
-                        writer.register_schema(s.name, s.encoding, s.data))
-                first = None
-                for _, channel, m in reader.iter_messages():
-                    first = m.log_time if first is None else first
-                    if channel.topic == "/sample" and keep_s is not None and \
-                            m.log_time - first > keep_s * 1e9 + 1:
-                        continue
-                    if channel.topic == "/sample" and keep_s is None:
-                        continue
-                    writer.add_message(ids[channel.id], m.log_time, m.data, m.log_time,
-                                       m.sequence)
-                for r in reader.iter_metadata():
-                    writer.add_metadata(r.name, dict(r.metadata))
-                for a in reader.iter_attachments():
-                    writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type,
-                                          a.data)
-                writer.finish()
+    for keep_s in (0.5, 0.0, 0.01, 0.02, -1.0):
+        out = copy_log(logs.s1, tmp_path / f"cut-{keep_s}.mcap", keep_message=lambda topic, t,
+                       keep_s=keep_s: topic != "/sample" or t - EPOCH_NS <= keep_s * 1e9 + 1)
         line = one_line_error(*call_slung("analyze", out))
         assert "samples" in line and "cut short" in line, (keep_s, line)
 
@@ -1113,31 +1089,8 @@ def test_a_log_cut_short_is_refused(call_slung, logs: Logs, tmp_path: Path) -> N
 def test_a_log_without_its_mission_is_refused(call_slung, logs: Logs, tmp_path: Path) -> None:
     """Issue 16, 5: without its mission.json attachment a log lost its criteria (FAIL became
     'PASS: no limits set'); a slung log without its mission is not one: exit 2."""
-    from mcap.reader import make_reader
-    from mcap.writer import Writer
-
     for keep in ((), ("mission.yaml",)):
-        out = tmp_path / f"no-mission-{len(keep)}.mcap"
-        with logs.s1.open("rb") as fin, out.open("wb") as fout:
-            reader = make_reader(fin)
-            summary = reader.get_summary()
-            writer = Writer(fout)
-            writer.start()
-            ids = {}
-            for cid, c in summary.channels.items():
-                s = summary.schemas[c.schema_id]
-                ids[cid] = writer.register_channel(
-                    c.topic, c.message_encoding,
-                    writer.register_schema(s.name, s.encoding, s.data))
-            for _, channel, m in reader.iter_messages():
-                writer.add_message(ids[channel.id], m.log_time, m.data, m.log_time, m.sequence)
-            for r in reader.iter_metadata():
-                writer.add_metadata(r.name, dict(r.metadata))
-            for a in reader.iter_attachments():
-                if a.name in keep:
-                    writer.add_attachment(a.create_time, a.log_time, a.name, a.media_type,
-                                          a.data)
-            writer.finish()
+        out = copy_log(logs.s1, tmp_path / f"no-mission-{len(keep)}.mcap", keep_attachments=keep)
         line = one_line_error(*call_slung("analyze", out))
         assert "mission" in line, line
 
