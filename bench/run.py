@@ -1,5 +1,5 @@
-"""`make bench`: every speed, memory and size figure of issues 3, 4, 8, 10, 11, 15, 18 and 19, then one
-table with the targets.
+"""`make bench`: every speed, memory and size figure of issues 3, 4, 8, 10, 11, 15, 18 and
+19, then one table with the targets.
 
 Runs bench_sim.py (the `slung sim` process, the kernel against its Python reference, the long
 hover, where the time goes), bench_flight.py (every real-flight feature against plain scenario

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from slungcli.sim import control, delivery, flight, model, rk4, rotors, wind, winch
+from slungcli.sim import control, delivery, flight, model, rk4, rotors, winch, wind
 
 SIM = Path(__file__).resolve().parents[1] / "slungcli" / "sim"
 SOURCES = sorted(SIM.glob("_c*.[ch]"))
@@ -35,8 +35,9 @@ def _enums(text: str) -> dict[str, int]:
 
 # the headers' own names for the same slots (a header sees the layouts through its prefix)
 ALIASES = {"WIND_FP_W20": "FP_TURB_W20", "WIND_FP_SIGMA": "FP_TURB_SIGMA",
-           "WIND_FP_LENGTH": "FP_TURB_LENGTH", "WIND_W_TURB0": "W_TURB", "WIND_W_OUT0": "W_TURB_OUT",
-           "WIND_FP_DIR_X": "FP_TURB_DIR_X", "WIND_FP_DIR_Y": "FP_TURB_DIR_Y"}
+           "WIND_FP_LENGTH": "FP_TURB_LENGTH", "WIND_W_TURB0": "W_TURB",
+           "WIND_W_OUT0": "W_TURB_OUT", "WIND_FP_DIR_X": "FP_TURB_DIR_X",
+           "WIND_FP_DIR_Y": "FP_TURB_DIR_Y"}
 
 
 def _python_value(name: str):

@@ -254,7 +254,7 @@ def test_visual_rate() -> None:
                   for c, k in summary.statistics.channel_message_counts.items()}
         assert counts["/tf"] == -(-101 // stride), rate
     for bad in (30.0, 200.0):
-        with pytest.raises(MissionError, match="sim.visual_rate_hz"):
+        with pytest.raises(MissionError, match=r"sim\.visual_rate_hz"):
             mission.with_values({"sim.visual_rate_hz": bad})
 
 

@@ -14,13 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-
 from reader_logs import rewrite
-from slungcli import load_mission, scenario, simulate
+
+from slungcli import load_mission, simulate
 from slungcli.log.fields import FIELDS
 from slungcli.log.reader import read_run
 from slungcli.log.reader_summary import read_metadata, read_text_attachment
-from slungcli.log.schemas import EPOCH_NS, LogError
+from slungcli.log.schemas import LogError
 
 REPO = Path(__file__).resolve().parents[1]
 LOGS = REPO / "tests" / "logs"
@@ -265,7 +265,7 @@ def _rewritten(data: bytes, sample_encoding: str | None = None,
 def test_two_run_records_are_refused(data: bytes) -> None:
     """A second `slung.run` record (a diverged run's, then one saying ok) is not read as
     either: refused."""
-    with pytest.raises(LogError, match="metadata records named 'slung.run'"):
+    with pytest.raises(LogError, match=r"metadata records named 'slung\.run'"):
         read_run(io.BytesIO(_rewritten(data, second_run_record={"status": "ok"})))
 
 

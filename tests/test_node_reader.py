@@ -70,6 +70,7 @@ RUNS = {
     "delivery": lambda: _short(load_mission(MISSIONS / "delivery.yaml"), 2.0),
     # events (foxglove.Log) between samples: slack at 0.611 s, snap, the phase at 2.7745... s
     "slack-snap": lambda: _short(load_mission(MISSIONS / "slack-snap.yaml"), 3.0),
+    "winch-delivery": lambda: _short(load_mission(MISSIONS / "winch-delivery.yaml"), 1.0),
 }
 
 
@@ -86,7 +87,9 @@ def run(request):
 def test_the_runs_cover_every_real_flight_feature_and_events() -> None:
     # the delivery run is here for its features, slack-snap for its events: the test must not
     # silently lose them
-    assert features_of(_run("delivery").record) == FEATURES
+    covered = set(features_of(_run("delivery").record)) | set(
+        features_of(_run("winch-delivery").record))
+    assert covered == set(FEATURES)
     assert len(_run("slack-snap").record.events) >= 3
 
 

@@ -14,7 +14,7 @@ for more than `MAX_STEPS` integration steps or `MAX_LOG_SAMPLES` log samples.
 """
 
 from slungcli.mission import overrides, types
-from slungcli.mission.checks import steps_per_sample
+from slungcli.mission.checks_rates import steps_per_sample
 from slungcli.mission.files import (
     load_mission_file,
     load_mission_text,

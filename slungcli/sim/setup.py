@@ -15,7 +15,7 @@ import numpy as np
 from slungcli import __version__
 from slungcli.log.record import EXTREME_FIELDS, FEATURES, Event, RunRecord
 from slungcli.mission import HoverReference, Mission, MissionError, WaypointsReference
-from slungcli.mission.checks import visual_stride
+from slungcli.mission.checks_rates import visual_stride
 from slungcli.sim import kernel
 from slungcli.sim.events import _EventMessages
 from slungcli.sim.flight import (
