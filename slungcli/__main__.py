@@ -1,3 +1,7 @@
-from slungcli.cli import entry
+"""`python -m slungcli`: the `slung` command (slungcli._startup.run: its signal handlers and
+streams first)."""
 
-entry()
+from slungcli._startup import run
+
+if __name__ == "__main__":
+    run()

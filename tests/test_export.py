@@ -527,7 +527,7 @@ def test_bad_arguments(call_slung, log3: Path, tmp_path: Path) -> None:
     copy = tmp_path / "log.csv"
     copy.write_bytes(log3.read_bytes())
     code, _, err = call_slung("export", copy, "-o", copy)
-    assert code == 2 and "is the log itself" in one_line_error(err)
+    assert code == 2 and "is the input" in one_line_error(err)
     assert copy.read_bytes() == log3.read_bytes()
 
 

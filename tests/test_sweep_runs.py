@@ -271,10 +271,12 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_sweep(sweep_file,
         if done >= 3:
             raise KeyboardInterrupt
 
+    out.write_bytes(b"an earlier table\n")
     with pytest.raises(KeyboardInterrupt):
         session.run_sweep(spec, out, jobs=1, progress=stop_after_three)
-    assert (tmp_path / "cut.csv.partial").exists()  # marked incomplete
-    assert len(_rows(out)) == 1 + 3  # the finished rows are kept
+    # the finished rows are in the sidecar; the table is written at the end only (issue 16)
+    assert len((tmp_path / "cut.csv.partial").read_text().splitlines()) == 1 + 3
+    assert out.read_bytes() == b"an earlier table\n"
     outcome = session.run_sweep(spec, out, jobs=2, resume=True)
     assert (outcome.ran, outcome.resumed) == (3, 3)
     assert _rows(out) == _rows(tmp_path / "whole.csv")
@@ -286,6 +288,7 @@ def test_real_ctrl_c_exits_130_and_resume_completes(run_slung, sweep_file,
     path = sweep_file(duration_s=10.0)
     path.write_text(path.read_text().replace("runs: 6", "runs: 160"))
     out = tmp_path / "r.csv"
+    out.write_bytes(b"an earlier table\n")  # left as it was by the interrupt (issue 16)
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
     proc = subprocess.Popen([sys.executable, "-m", "slungcli", "sweep", str(path), "-j", "2",
                              "-o", str(out)], env=env, stdout=subprocess.PIPE,
@@ -306,27 +309,18 @@ def test_real_ctrl_c_exits_130_and_resume_completes(run_slung, sweep_file,
             proc.wait()
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "--resume" in err
-    assert partial.exists()  # the table is marked incomplete
-    rows = _rows(out)
-    assert 1 < len(rows) < 161
-    assert [int(r[0]) for r in rows[1:]] == sorted(int(r[0]) for r in rows[1:])
-    # the same interrupted table without its sidecar (copied elsewhere): --resume reads the table
-    alone = tmp_path / "alone.csv"
-    alone.write_bytes(out.read_bytes())
-    kept = {r[0]: r for r in csv.reader(io.StringIO(out.read_text()))}
+    assert partial.exists()  # the finished rows are there
+    assert out.read_bytes() == b"an earlier table\n"
+    finished = len(partial.read_text().splitlines()) - 1
+    assert 1 < finished < 161
+    assert f"{finished} finished runs kept in {partial}" in err
     code, _, err = run_slung("sweep", path, "-j", "2", "-o", out, "--resume")
     assert code == 0, err
     assert not partial.exists()
-    code, _, err = run_slung("sweep", path, "-j", "2", "-o", alone, "--resume")
-    assert code == 0, err
     code, _, err = run_slung("sweep", path, "-j", "2", "-o", tmp_path / "whole.csv")
     assert code == 0, err
-    assert _rows(out) == _rows(tmp_path / "whole.csv")
     # byte for byte but for the wall-clock column
-    assert _rows(alone) == _rows(tmp_path / "whole.csv")
-    # the rows the interrupted sweep finished are kept as they were, wall_s included
-    resumed = {r[0]: r for r in csv.reader(io.StringIO(alone.read_text()))}
-    assert all(resumed[k] == kept[k] for k in kept)
+    assert _rows(out) == _rows(tmp_path / "whole.csv")
 
 
 def _strip_wall(path: Path) -> bytes:

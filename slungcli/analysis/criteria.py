@@ -169,11 +169,23 @@ def parse_criteria_yaml(text: str, source: str) -> Criteria:
     optionally under a single top-level `criteria:` key."""
     import yaml
 
+    # the mission and sweep files' loader: duplicate keys refused (not the last one kept
+    # silently), aliases, depth and integers bounded
+    from slungcli.mission.files import _UniqueKeyLoader
+    from slungcli.mission.text import _one_line
+
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_UniqueKeyLoader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = _one_line(exc.problem or exc.context or "invalid YAML")
+        raise CriteriaError(f"{source}: not valid YAML: {where}{problem}") from None
     except yaml.YAMLError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else "invalid YAML"
-        raise CriteriaError(f"{source}: not valid YAML: {first}") from None
+        raise CriteriaError(f"{source}: not valid YAML: {_one_line(first)}") from None
+    except (ValueError, OverflowError, RecursionError) as exc:
+        raise CriteriaError(f"{source}: not valid YAML: {_one_line(str(exc))}") from None
     if isinstance(data, Mapping) and list(data.keys()) == ["criteria"]:
         data = data["criteria"]
     return parse_criteria(data, source)

@@ -14,6 +14,7 @@ so that `slung --help` stays fast.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import signal
 import sys
@@ -28,8 +29,11 @@ from slungcli.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
     EXIT_SIGINT,
+    EXIT_SIGPIPE,
     EXIT_SIGTERM,
     BadInputError,
+    GuardedStream,
+    StreamWriteError,
     Terminated,
     _pending_warnings,
     app,
@@ -107,11 +111,21 @@ def main() -> None:
     # not in the main thread (an embedding program), SIGTERM keeps its own handler
     with contextlib.suppress(ValueError):
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    stdout = sys.stdout
+    sys.stdout = GuardedStream(stdout)
     try:
         with warnings.catch_warnings():
             if os.environ.get("SLUNG_DEBUG") != "1":
                 warnings.simplefilter("ignore")
             code = app(prog_name="slung", standalone_mode=False)
+        sys.stdout.flush()  # here, so that a write error is reported like any other
+    except StreamWriteError as exc:
+        _discard_stdout(stdout)
+        if exc.error.errno == errno.EPIPE:
+            sys.exit(EXIT_SIGPIPE)  # the reader has what it wanted (`| head`): silent
+        _pending_warnings.clear()
+        stderr(f"slung: error: cannot write the output to stdout: {exc}")
+        sys.exit(EXIT_BAD_INPUT)
     except BadInputError as exc:
         _pending_warnings.clear()
         stderr(f"slung: error: {exc}")
@@ -137,12 +151,22 @@ def main() -> None:
         stderr("slung: interrupted")
         sys.exit(EXIT_SIGINT)
     finally:
+        sys.stdout = stdout
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     flush_warnings()  # a command that printed nothing of its own
     if isinstance(code, int) and code:
         # typer turns a KeyboardInterrupt it sees into Exit(130), SIGTERM's included
         sys.exit(EXIT_SIGTERM if code == EXIT_SIGINT and _terminated else code)
+
+
+def _discard_stdout(stdout) -> None:
+    """What is still buffered for a stdout that cannot be written goes nowhere: the final flush
+    must not fail again (nor print Python's "Exception ignored" lines)."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, stdout.fileno())
+        os.close(devnull)
 
 
 def entry() -> None:
@@ -164,6 +188,9 @@ def entry() -> None:
     code = 0
     try:
         main()
+    except KeyboardInterrupt as exc:  # a signal outside the commands (between them and exit)
+        stderr("slung: interrupted")
+        code = EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT
     except Exception as exc:  # a bug in slung, not bad input: say so, with its own exit code
         if os.environ.get("SLUNG_DEBUG") == "1":
             raise
@@ -176,10 +203,13 @@ def entry() -> None:
             code = 1
         else:
             code = exc.code or 0
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
     os._exit(code)
 
 
 if __name__ == "__main__":
-    main()
+    from slungcli._startup import run
+
+    run()

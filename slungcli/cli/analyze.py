@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import EXIT_FAILED, app, check_folder, console, fail, stderr, write_atomic
+from slungcli.cli.common import EXIT_FAILED, app, console, fail, stderr, write_atomic
 
 # ---------------------------------------------------------------------------------------------
 # slung analyze
@@ -107,23 +107,17 @@ def analyze(
     if from_s is not None and to_s is not None and not from_s < to_s:
         fail(f"--from {from_s:g} must be before --to {to_s:g}")
     window = {"from_s": from_s, "to_s": to_s}
-    for path, suffix, flag in ((junit, ".xml", "--junit"),):
-        if path is not None:
-            if path.suffix.lower() != suffix:
-                fail(f"{path}: {flag} must end in {suffix}")
-            if path.is_dir():
-                fail(f"{path}: {flag} is a folder; give a file name")
-            check_folder(path)
+    from slungcli.cli.outputs import check_output, check_output_folder
+
+    inputs = [*runs, criteria_file]
+    if junit is not None:
+        if junit.suffix.lower() != ".xml":
+            fail(f"{junit}: --junit must end in .xml")
+        check_output(junit, "--junit", inputs)
     if json_out not in (None, "-"):
-        if Path(json_out).is_dir():
-            fail(f"{json_out}: --json is a folder; give a file name (or - for stdout)")
-        check_folder(Path(json_out))
-    if plots is not None:
-        # the nearest existing path on the way up must be a folder, or mkdir fails at the end
-        existing = next(p for p in (plots, *plots.parents) if p.exists())
-        if not existing.is_dir():
-            fail(f"{plots}: --plots must be a folder" if existing == plots
-                 else f"{plots}: --plots: {existing} is a file, not a folder")
+        check_output(Path(json_out), "--json", inputs)
+    if plots is not None:  # before the work: a folder that takes no file fails now, not after
+        check_output_folder(plots, "--plots")
     try:
         cli_criteria = parse_limit_options(max_limits or (), min_limits or ())
         file_criteria = {}
@@ -168,6 +162,26 @@ def analyze(
             fail(str(exc))
         results.append((path, record, done.params, done.metrics, done.criteria,
                         done.evaluation))
+    # Every report is made in memory first (the figures too), then printed and written: an
+    # interrupt or an error before the end leaves every earlier output as it was.
+    text = junit_text = rendered = None
+    if json_out is not None:
+        entries = [run_document(metrics, criteria, verdict, record.metadata,
+                                source=str(path), params=params, label=label,
+                                window=_sample_window(window, record))
+                   for (path, record, params, metrics, criteria, verdict), label
+                   in zip(results, labels, strict=True)]
+        document = analysis_document(entries, [r[1].mission_json for r in results],
+                                     window=window)
+        text = to_json(document)
+    if junit is not None:
+        # one suite per run, each named by its run's label when runs are compared (they often
+        # fly the same mission); a single run keeps its mission name
+        suites = [(r[5], r[1].metadata, f"slung analyze {label}" if len(results) > 1 else None)
+                  for r, label in zip(results, labels, strict=True)]
+        junit_text = junit_report(suites)
+    if plots is not None:
+        rendered = _render_plots(plots, results, labels)
     out = console(to_stderr=json_out == "-")
     if len(results) == 1:
         path, record, _params, metrics, _criteria, verdict = results[0]
@@ -176,32 +190,20 @@ def analyze(
         metrics_list = [r[3] for r in results]
         verdicts = [r[5] for r in results]
         out.print(comparison_table(metrics_list, labels, verdicts=verdicts,
-                                          window=window))
+                                   window=window))
         differences = mission_differences([r[1].mission_json for r in results])
         out.print(mission_diff_table(differences, labels))
         for label, verdict in zip(labels, verdicts, strict=True):
             out.print(f"{label}: {verdict_line(verdict)}")
-    if json_out is not None:
-        entries = [run_document(metrics, criteria, verdict, record.metadata,
-                                       source=str(path), params=params, label=label,
-                                       window=_sample_window(window, record))
-                   for (path, record, params, metrics, criteria, verdict), label
-                   in zip(results, labels, strict=True)]
-        document = analysis_document(entries, [r[1].mission_json for r in results],
-                                            window=window)
-        text = to_json(document)
+    if text is not None:
         if json_out == "-":
             sys.stdout.write(text)
         else:
-            write_atomic(Path(json_out), text.encode())
-    if junit is not None:
-        # one suite per run, each named by its run's label when runs are compared (they often
-        # fly the same mission); a single run keeps its mission name
-        suites = [(r[5], r[1].metadata, f"slung analyze {label}" if len(results) > 1 else None)
-                  for r, label in zip(results, labels, strict=True)]
-        write_atomic(junit, junit_report(suites).encode())
-    if plots is not None:
-        _write_plots(plots, results, labels)
+            write_atomic(Path(json_out), text.encode(), "--json")
+    if junit_text is not None:
+        write_atomic(junit, junit_text.encode(), "--junit")
+    if rendered is not None:
+        _write_plots(plots, rendered)
     if not all(r[5].passed for r in results):
         raise typer.Exit(EXIT_FAILED)
 
@@ -213,23 +215,26 @@ def _sample_window(window: dict, record) -> dict:
             "end_s": float(t[-1]) if t.shape[0] else None}
 
 
-def _write_plots(folder: Path, results: list, labels: list[str]) -> None:
-    """Every figure drawn in memory first, then written as a set (all or nothing)."""
+def _render_plots(folder: Path, results: list, labels: list[str]) -> list:
+    """Every figure drawn in memory (nothing written yet)."""
     from slungcli.analysis.figures.compare import render_comparison_plots
     from slungcli.analysis.figures.run import render_plots
-    from slungcli.analysis.figures.style import write_figure_set
     from slungcli.analysis.verdict import verdict_line
 
     try:
         if len(results) == 1:
             _, record, params, metrics, _, verdict = results[0]
-            rendered = render_plots(record, metrics, params=params,
-                                            verdict=verdict_line(verdict))
-        else:
-            rendered = render_comparison_plots([r[1] for r in results], labels,
-                                                       params=[r[2] for r in results])
+            return render_plots(record, metrics, params=params, verdict=verdict_line(verdict))
+        return render_comparison_plots([r[1] for r in results], labels,
+                                       params=[r[2] for r in results])
     except ValueError as exc:  # a run without samples
         fail(f"{folder}: cannot draw the figures: {exc}")
+
+
+def _write_plots(folder: Path, rendered) -> None:
+    """The figures drawn, written as a set (all or nothing)."""
+    from slungcli.analysis.figures.style import write_figure_set
+
     try:
         written = write_figure_set(rendered, folder)
     except OSError as exc:

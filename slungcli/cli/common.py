@@ -5,8 +5,8 @@ mission named on the command line.
 
 from __future__ import annotations
 
+import contextlib
 import os
-import stat
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, NoReturn
@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Annotated, NoReturn
 import typer
 
 from slungcli import __version__
+from slungcli._startup import Terminated
 from slungcli.cli.textsafe import safe_text
 
 if TYPE_CHECKING:
@@ -22,6 +23,9 @@ if TYPE_CHECKING:
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143  # 128 + the signal number, as a shell reports them
+# stdout's reader went away (`slung ... | head -1`): 128 + SIGPIPE, what a shell reports for a
+# program the signal ended, as for SIGINT and SIGTERM; nothing is printed
+EXIT_SIGPIPE = 141
 
 app = typer.Typer(
     name="slung",
@@ -40,9 +44,37 @@ class BadInputError(Exception):
     """Raised inside a command for input the user must fix: exit 2 with this one line."""
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised by the handler `main` installs: it unwinds like Ctrl-C (every writer
-    removes its temporary file on the way out) and ends with exit 143."""
+class StreamWriteError(Exception):
+    """Writing to stdout failed (a full disk, a closed stream, a reader that left: EPIPE). Not
+    an OSError, so that nothing on the way (rich catches BrokenPipeError) takes it for its own;
+    `main` turns it into exit 2 and one line, or 141 for a broken pipe."""
+
+    def __init__(self, error: OSError) -> None:
+        super().__init__(error.strerror or str(error))
+        self.error = error
+
+
+class GuardedStream:
+    """stdout as the commands see it while `main` runs: a write or flush error becomes a
+    `StreamWriteError`; everything else is the stream's own."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except OSError as exc:
+            raise StreamWriteError(exc) from None
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except OSError as exc:
+            raise StreamWriteError(exc) from None
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
 
 
 def fail(message: str) -> NoReturn:
@@ -52,7 +84,8 @@ def fail(message: str) -> NoReturn:
 def stderr(message: str) -> None:
     """One message on stderr; control characters (from names, messages, paths in files) are
     printed in their escaped form, never as raw escape codes."""
-    print(safe_text(message), file=sys.stderr, flush=True)
+    with contextlib.suppress(OSError, ValueError):  # stderr full or gone: the exit code says it
+        print(safe_text(message), file=sys.stderr, flush=True)
 
 
 _pending_warnings: list[str] = []
@@ -75,43 +108,15 @@ def flush_warnings() -> int:
     return n
 
 
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write `data` to `path` through a temporary file in the same folder, then rename.
+def write_atomic(path: Path, data: bytes, flag: str = "") -> None:
+    """Write `data` to `path` whole or not at all (`outputs.write_output`: a temporary file in
+    the same folder, renamed; a device written in place); any error is one line, exit 2.
 
     A reader never sees a half-written file under the final name, even after Ctrl-C.
     """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        fail(f"{path}: folder {folder} does not exist")
-    import tempfile  # here: 5 ms that analyze without outputs does not need
+    from slungcli.cli.outputs import write_output
 
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
-    except OSError as exc:
-        fail(f"{path}: cannot write: {exc.strerror}")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.chmod(tmp, output_mode(path))  # mkstemp makes it private
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        fail(f"{path}: cannot write: {exc.strerror}")
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def output_mode(path: Path) -> int:
-    """Permission bits for a file written to `path`: those of the file it replaces (a user who
-    made a log read-only for others keeps it so), else an ordinary file's (0o666 less umask)."""
-    try:
-        return stat.S_IMODE(os.stat(path).st_mode)
-    except OSError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
+    write_output(path, data, flag)
 
 
 PIPED_WIDTH = 120  # columns of a table when the output is a file or a pipe (COLUMNS overrides)
@@ -149,10 +154,27 @@ def console(to_stderr: bool = False):
                        soft_wrap=True)
 
 
-def interrupted(output: Path, exc: BaseException | None = None) -> NoReturn:
-    """Ctrl-C or SIGTERM: say so, write nothing under the final name, exit 130 or 143 as a
-    shell would report the signal."""
-    stderr(f"slung: interrupted; {output} not written")
+def file_identity(path: Path) -> tuple[int, int, int] | None:
+    """(device, inode, mtime) of the file at `path`, None when there is none: an atomic write
+    renames a new file into place, so a write shows as a new identity."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return st.st_dev, st.st_ino, st.st_mtime_ns
+
+
+def interrupted(output: Path, exc: BaseException | None = None,
+                before: tuple[int, int, int] | None = None) -> NoReturn:
+    """Ctrl-C or SIGTERM: say what is on disk, exit 130 or 143 as a shell would report the
+    signal. The writer renames its file into place at its very end, so a signal can land
+    after that: `before` (`file_identity` of the output when the work began) tells the two
+    apart, and the message says which it is."""
+    now = file_identity(output)
+    if now is not None and now != before:
+        stderr(f"slung: interrupted; {output} had been written already (complete)")
+    else:
+        stderr(f"slung: interrupted; {output} not written")
     raise typer.Exit(EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT)
 
 

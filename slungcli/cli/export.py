@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import app, check_folder, fail, stderr, write_atomic
+from slungcli.cli.common import app, fail, stderr, write_atomic
+from slungcli.cli.outputs import check_output
 
 # ---------------------------------------------------------------------------------------------
 # slung export
@@ -48,9 +48,7 @@ def export(
         fail(f"{log}: no such file")
     if not log.is_file():
         fail(f"{log}: not a regular file, not a log")
-    if output.exists() and os.path.samefile(output, log):
-        fail(f"{output}: is the log itself; choose another output")
-    check_folder(output)
+    check_output(output, "-o", [log])  # a folder, too long, the log itself (by identity)
     wanted = None
     if topics is not None:
         wanted = [t.strip() for t in topics.split(",") if t.strip()]
@@ -67,6 +65,6 @@ def export(
         data = formats.to_parquet_bytes(columns)
     else:
         data = formats.to_csv_bytes(columns)
-    write_atomic(output, data)
+    write_atomic(output, data, "-o")
     rows = len(columns["time_s"])
     stderr(f"wrote {output} ({rows} rows, {len(columns)} columns, {len(data) / 1e6:.2f} MB)")

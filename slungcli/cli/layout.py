@@ -8,7 +8,8 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import app, check_folder, fail, stderr, write_atomic
+from slungcli.cli.common import app, fail, stderr, write_atomic
+from slungcli.cli.outputs import check_output
 
 # ---------------------------------------------------------------------------------------------
 # slung layout
@@ -34,9 +35,7 @@ def layout(
     if out is not None:
         if out.suffix.lower() != ".json":
             fail(f"{out}: the layout must be a .json file (or - for stdout)")
-        if out.is_dir():
-            fail(f"{out}: is a folder; give a file name")
-        check_folder(out)
+        check_output(out, "-o", [log])
     from slungcli.log import layout as viewer_layout
 
     fields = None
@@ -59,5 +58,5 @@ def layout(
     if out is None:
         sys.stdout.write(text)
         return
-    write_atomic(out, text.encode())
+    write_atomic(out, text.encode(), "-o")
     stderr(f"wrote {out} (in Foxglove or Lichtblick: Layouts -> Import from file)")

@@ -15,7 +15,6 @@ from slungcli.cli.common import (
     MissionArg,
     ScenarioOpt,
     app,
-    check_folder,
     console,
     fail,
     flush_warnings,
@@ -23,6 +22,7 @@ from slungcli.cli.common import (
     stderr,
     write_atomic,
 )
+from slungcli.cli.outputs import check_output
 
 MAX_SAMPLE_RATE_HZ = 10_000.0
 DEFAULT_PLAN_RATE_HZ = 100.0
@@ -64,7 +64,7 @@ def plan(
     if output is not None:
         if output.suffix.lower() not in (".csv", ".json"):
             fail(f"{output}: --output must end in .csv or .json")
-        check_folder(output)
+        check_output(output, "-o", [m.source])
     if rate is not None:
         if not (math.isfinite(rate) and 0 < rate <= MAX_SAMPLE_RATE_HZ):
             fail(f"--rate: must be a number of Hz in (0, {MAX_SAMPLE_RATE_HZ:g}], got {rate:g}")
@@ -77,7 +77,7 @@ def plan(
     if plot is not None:
         if plot.suffix.lower() != ".png":
             fail(f"{plot}: --plot must end in .png")
-        check_folder(plot)
+        check_output(plot, "--plot", [m.source])
     from slungcli.planning import report as plan_report
     from slungcli.planning.summary import plan_mission
 
@@ -96,6 +96,6 @@ def plan(
     else:
         console().print(plan_report.plan_table(m, summary))
     for path, data in files:
-        write_atomic(path, data)
+        write_atomic(path, data, "-o" if path == output else "--plot")
         if not as_json:
             stderr(f"wrote {path}")

@@ -237,8 +237,12 @@ def sim(
     out = output if output is not None else Path(f"{safe_stem(m.name)}.mcap")
     if out.suffix.lower() != ".mcap":
         fail(f"{out}: the log must be an .mcap file")
+    from slungcli.cli.outputs import check_output
+
     if mission is not None and mission.exists() and out.resolve() == mission.resolve():
         fail(f"{out}: would overwrite the log being re-run; give another --output")
+    # before the run: a folder, an input, a path too long or a folder that takes no file
+    check_output(out, "-o", [mission])
     from slungcli.sim.closed_loop import simulate_to_file
 
     # Every input checked: say what the mission warns of now, the rest after the run. What
@@ -246,9 +250,6 @@ def sim(
     # run's), in that order; the mission's warnings, queued as it was loaded, are among them.
     early = list(_pending_warnings)
     flush_warnings()
-    folder = out.parent if str(out.parent) else Path(".")
-    if not folder.is_dir():
-        fail(f"{out}: folder {folder} does not exist")
 
     def run(progress=None):  # the log is written as the run goes (memory bounded)
         try:
@@ -256,6 +257,9 @@ def sim(
         except OSError as exc:
             fail(f"{out}: cannot write: {exc.strerror or exc}")
 
+    from slungcli.cli.common import file_identity
+
+    before = file_identity(out)  # to tell, on an interrupt, whether the log was written
     show_progress = not quiet and sys.stderr.isatty()
     bar = None
     if show_progress:
@@ -272,7 +276,7 @@ def sim(
     except KeyboardInterrupt as exc:
         if bar is not None:
             bar.stop()
-        interrupted(out, exc)
+        interrupted(out, exc, before)
     if bar is not None:
         bar.stop()
     from slungcli.api.runs import warnings_of

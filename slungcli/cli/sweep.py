@@ -18,7 +18,6 @@ from slungcli.cli.common import (
     EXIT_SIGTERM,
     Terminated,
     app,
-    check_folder,
     console,
     fail,
     stderr,
@@ -105,11 +104,33 @@ def sweep(
         return
     if jobs is not None and jobs < 1:
         fail(f"-j {jobs}: must be at least 1")
-    jobs = jobs or os.cpu_count() or 1
     output = output or Path(f"{sweep_file.stem}-results.csv")
     if output.suffix.lower() not in (".csv", ".parquet"):
         fail(f"{output}: the results table is .csv or .parquet")
-    check_folder(output)
+    from slungcli.cli.outputs import check_output, check_output_folder
+
+    # every output checked before any run: none may be an input (the sweep file, its mission)
+    inputs = [sweep_file, Path(spec.mission.source)]
+    check_output(output, "-o", inputs)
+    from slungcli.sweep.table import partial_path
+
+    check_output(partial_path(output), "-o (its progress file)", inputs)
+    for path, flag in ((json_out, "--json"), (junit_out, "--junit")):
+        if path is not None and str(path) != "-":
+            check_output(path, flag, [*inputs, output])
+    for folder, flag in ((logs, "--logs"), (plots, "--plots")):
+        if folder is not None:
+            check_output_folder(folder, flag)
+    runs_to_make = spec.runs
+    if jobs is None:
+        jobs = min(os.cpu_count() or 1, runs_to_make)
+    elif jobs > runs_to_make:
+        if not quiet:
+            stderr(f"slung sweep: -j {jobs}: the sweep has {runs_to_make} run"
+                   f"{'s' if runs_to_make != 1 else ''}, so {runs_to_make} worker"
+                   f"{'s' if runs_to_make != 1 else ''}")
+        jobs = runs_to_make
+    jobs = max(jobs, 1)
     if output.suffix.lower() == ".parquet":
         try:
             import pyarrow  # noqa: F401
@@ -127,9 +148,10 @@ def sweep(
             fail(DASK_MISSING)
     for folder, flag in ((logs, "--logs"), (plots, "--plots")):
         if folder is not None:
-            if folder.exists() and not folder.is_dir():
-                fail(f"{flag} {folder}: not a folder")
-            folder.mkdir(parents=True, exist_ok=True)
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                fail(f"{flag} {folder}: cannot make the folder: {exc.strerror}")
     if logs is not None and spec.mode == "check":
         fail("--logs: mode check flies no run, so it has no logs")
 
@@ -142,9 +164,11 @@ def sweep(
         fail(str(exc))
     except ValueError as exc:
         fail(str(exc))
+    except OSError as exc:  # a full disk, a folder made read-only meanwhile: the table's, a log's
+        where = exc.filename or output
+        fail(f"{where}: cannot write: {exc.strerror or exc}; {_interrupted_state(output)}")
     except KeyboardInterrupt as exc:
-        stderr(f"slung: interrupted; the finished runs are in {output} (incomplete: "
-               f"{output}.partial; --resume runs the rest)")
+        stderr(f"slung: interrupted; {_interrupted_state(output)}")
         raise typer.Exit(EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT
                          ) from None
     doc = summary.summarize(spec, outcome.rows, outcome.complete)
@@ -159,9 +183,9 @@ def sweep(
         if str(json_out) == "-":
             sys.stdout.write(text)
         else:
-            _write(json_out, text.encode())
+            _write(json_out, text.encode(), "--json")
     if junit_out is not None:
-        _write(junit_out, summary.junit(doc).encode())
+        _write(junit_out, summary.junit(doc).encode(), "--junit")
     if plots is not None:
         from slungcli.sweep.figures import write_figures
 
@@ -170,11 +194,30 @@ def sweep(
         raise typer.Exit(EXIT_FAILED)
 
 
-def _write(path: Path, data: bytes) -> None:
+def _interrupted_state(output: Path) -> str:
+    """What an interrupted sweep leaves, as it is on disk: the finished rows in the progress
+    file (if it got that far), the table untouched (written only at the end)."""
+    from slungcli.sweep.table import partial_path
+
+    sidecar = partial_path(output)
+    if not sidecar.is_file():
+        return f"no run finished; {output} not written"
+    try:
+        with sidecar.open("rb") as handle:
+            rows = max(sum(1 for _ in handle) - 1, 0)  # a header line, then one line a row
+    except OSError:
+        rows = 0
+    kept = f"{output} is as it was" if output.exists() else f"{output} not written"
+    if rows == 0:
+        return f"no run finished ({sidecar}); {kept}"
+    return (f"{rows} finished run{'s' if rows != 1 else ''} kept in {sidecar}; {kept}; "
+            f"--resume runs the rest")
+
+
+def _write(path: Path, data: bytes, flag: str) -> None:
     from slungcli.cli.common import write_atomic
 
-    check_folder(path)
-    write_atomic(path, data)
+    write_atomic(path, data, flag)
 
 
 def _one_run(spec, index: int, output: Path | None) -> None:
@@ -188,17 +231,21 @@ def _one_run(spec, index: int, output: Path | None) -> None:
         fail(f"{output}: --run K writes the run's log: give -o runK.mcap")
     if spec.mode == "check":
         fail("--run: mode check flies no run (run it with slung check on the run's mission)")
-    check_folder(output)
+    from slungcli.cli.outputs import check_output
+
+    check_output(output, "-o", [Path(spec.source), Path(spec.mission.source)])
+    from slungcli.cli.common import file_identity, interrupted
     from slungcli.mission import MissionError
 
+    before = file_identity(output)
     try:
         write_run_log(spec, index, output)
     except MissionError as exc:
         fail(str(exc))
+    except OSError as exc:
+        fail(f"{output}: cannot write: {exc.strerror or exc}")
     except KeyboardInterrupt as exc:
-        from slungcli.cli.common import interrupted
-
-        interrupted(output, exc)
+        interrupted(output, exc, before)
     stderr(f"slung sweep: run {index} written to {output} (slung analyze {output})")
 
 

@@ -1,7 +1,7 @@
 """A sweep from start to end: the tasks (minus those a --resume finds done), every run's mission
 validated first, the runs on the chosen backend, each finished row kept in the `.partial`
-sidecar, the table written at the end, or with the finished rows on Ctrl-C (sidecar kept: the
-file is marked incomplete)."""
+sidecar, the table written atomically at the end only: on Ctrl-C, SIGTERM or an error an
+existing table is left untouched and the finished rows stay in the sidecar (--resume)."""
 
 from __future__ import annotations
 
@@ -28,8 +28,8 @@ class Outcome:
 def run_sweep(spec: SweepSpec, output: Path, jobs: int = 1, dask: str | None = None,
               logs_dir: Path | None = None, resume: bool = False,
               progress: Callable[[int, int], None] | None = None) -> Outcome:
-    """Run the sweep, write `output`; raises KeyboardInterrupt after writing what finished
-    (the sidecar stays: `output` is incomplete), MissionError for a run's bad mission (before
+    """Run the sweep, write `output`; raises KeyboardInterrupt with the finished rows in the
+    sidecar (`output` untouched), MissionError for a run's bad mission (before
     anything runs), ValueError for a sidecar or table of another sweep.
 
     resume: the rows of the `.partial` sidecar, or when there is none, of the table `output`
@@ -68,12 +68,10 @@ def run_sweep(spec: SweepSpec, output: Path, jobs: int = 1, dask: str | None = N
             from slungcli.sweep.local import run_local
 
             run_local(spec, todo, jobs, logs, on_rows)
-    except BaseException as exc:
-        if len(rows) > len(done) or isinstance(exc, KeyboardInterrupt):
-            partial.close(remove=False)  # the finished rows, marked incomplete
-            write_table(output, spec.keys, rows, spec.digest)
-        else:  # nothing ran (e.g. no scheduler): leave no table; a resumed sidecar stays
-            partial.close(remove=not done)
+    except BaseException:
+        # The table is written at the end only: an existing one (a complete earlier sweep) is
+        # left as it was. The finished rows stay in the sidecar, which --resume reads.
+        partial.close(remove=len(rows) == 0)
         raise
     write_table(output, spec.keys, rows, spec.digest)
     partial.close(remove=True)

@@ -12,16 +12,18 @@ test can drop it. Floats are written exactly (repr: they read back as the same f
 undefined metric is an empty cell (Parquet: null).
 
 While a sweep runs, each finished row is appended to `RESULTS.partial` (JSON lines after a
-header with the sweep's digest); a complete sweep removes it. Its presence marks RESULTS
-incomplete (an interrupted sweep writes the finished rows there too), and `--resume` reads it
-back and runs only the missing runs. Without a sidecar (a sweep killed before it wrote one, a
-table copied from elsewhere, a finished table), `--resume` reads the table itself
+header with the sweep's digest); a complete sweep removes it. RESULTS itself is written
+atomically at the end only (an interrupted sweep leaves an existing RESULTS as it was), and
+`--resume` reads the sidecar back and runs only the missing runs. Without a sidecar (a sweep
+killed before it wrote one, a table copied from elsewhere, a finished table), `--resume` reads
+the table itself
 (`read_table`): its digest column must be this sweep's, and each row's run, seed and varied
 values those this sweep gives that run.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -139,9 +141,15 @@ class Partial:
     def __init__(self, results: Path, digest: str, runs: int, rows: list[dict[str, Any]]):
         self.path = partial_path(results)
         self.handle = self.path.open("w", encoding="utf-8")
-        self.handle.write(json.dumps({"format": PARTIAL_FORMAT, "sweep": digest,
-                                      "runs": runs}) + "\n")
-        self.add(rows)
+        try:
+            self.handle.write(json.dumps({"format": PARTIAL_FORMAT, "sweep": digest,
+                                          "runs": runs}) + "\n")
+            self.add(rows)
+        except BaseException:  # a full disk: no empty or cut sidecar left behind
+            with contextlib.suppress(OSError):
+                self.handle.close()
+            self.path.unlink(missing_ok=True)
+            raise
 
     def add(self, rows: list[dict[str, Any]]) -> None:
         for row in rows:
@@ -149,7 +157,11 @@ class Partial:
         self.handle.flush()
 
     def close(self, remove: bool) -> None:
-        self.handle.close()
+        try:
+            self.handle.close()
+        except OSError:  # a full disk: the rows that reached the file are what it keeps
+            if not remove:
+                raise
         if remove:
             os.unlink(self.path)
 
