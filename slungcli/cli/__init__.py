@@ -6,7 +6,9 @@ lists them), and `main` / `entry` below turn every outcome into an exit code.
 
 Exit codes: 0 success, 1 the run or check failed (diverged, unstable, a criterion failed), 2 bad
 input (one line on stderr naming the file and the field, never a traceback), 3 an internal error
-(a bug in slung: one line; SLUNG_DEBUG=1 shows the traceback).
+(a bug in slung: one line; SLUNG_DEBUG=1 shows the traceback), 130 / 143 for SIGINT / SIGTERM,
+141 (silently) when stdout's reader has gone. The console script starts in `slungcli._startup`,
+which installs the signal handlers before this package (typer, the commands) is imported.
 Heavy modules (numpy, scipy, matplotlib, mcap) are imported inside the commands that need them,
 so that `slung --help` stays fast.
 """
