@@ -356,17 +356,13 @@ def test_resume_from_a_table_without_sidecar(call_slung, sweep_file, tmp_path: P
 
 def test_resume_from_a_parquet_table_without_sidecar(sweep_file, tmp_path: Path) -> None:
     pq = pytest.importorskip("pyarrow.parquet")
+    from slungcli.sweep.table import write_table
+
     spec = load_sweep_file(sweep_file())
-    session.run_sweep(spec, tmp_path / "whole.parquet", jobs=1)
+    whole = session.run_sweep(spec, tmp_path / "whole.parquet", jobs=1)
     out = tmp_path / "cut.parquet"
-
-    def stop_after_two(done: int, total: int) -> None:
-        if done >= 2:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        session.run_sweep(spec, out, jobs=1, progress=stop_after_two)
-    os.unlink(tmp_path / "cut.parquet.partial")
+    # a table of the first two runs (an interrupted sweep no longer writes one: issue 16)
+    write_table(out, spec.keys, whole.rows[:2], spec.digest)
     outcome = session.run_sweep(spec, out, jobs=1, resume=True)
     assert (outcome.ran, outcome.resumed) == (4, 2)
     a, b = pq.read_table(out), pq.read_table(tmp_path / "whole.parquet")

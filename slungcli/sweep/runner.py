@@ -125,15 +125,46 @@ def check_metrics(mission: Mission) -> dict[str, float]:
                                     float(swing.damping_ratio)), strict=True))
 
 
-def _check(mission: Mission):
+def run_criteria(mode: str, mission: Mission) -> dict[str, Any]:
+    """The criteria a run is judged by: its mission's (the sweep's merged in by `run_mission`);
+    mode check judges only the metrics it computes."""
     from slungcli.analysis.criteria import criteria_from_mission
+
+    criteria = criteria_from_mission(mission.to_dict(), "mission criteria")
+    if mode == "check":
+        criteria = {k: v for k, v in criteria.items() if k in CHECK_METRICS}
+    return criteria
+
+
+def _check(mission: Mission):
     from slungcli.analysis.verdict import evaluate
 
     metrics = check_metrics(mission)
-    criteria = criteria_from_mission(mission.to_dict(), "mission criteria")
-    criteria = {k: v for k, v in criteria.items() if k in CHECK_METRICS}
+    criteria = run_criteria("check", mission)
     verdict = evaluate(metrics, criteria, {"status": "ok"})
     return metrics, verdict.passed, _failed(verdict.results), "ok"
+
+
+def rejudge(spec: SweepSpec, task: Task, row: dict[str, Any], where: str) -> dict[str, Any]:
+    """A row read back for --resume, judged again from its own metrics, status and the sweep's
+    criteria: its `passed` and `failed_criteria` cells are not trusted (an edited table must
+    not turn a FAIL into a PASS). ValueError naming `where` and the column for a metric that is
+    not a number. A row of a run that raised (status error) stays failed."""
+    from slungcli.analysis.verdict import evaluate
+
+    if row.get("status") == STATUS_ERROR:
+        return {**row, "passed": False}
+    metrics = row.get("metrics")
+    if not isinstance(metrics, dict):
+        raise ValueError(f"{where}: no metrics: remove it or run without --resume")
+    for name, value in metrics.items():
+        if value is not None and (isinstance(value, bool)
+                                  or not isinstance(value, int | float)):
+            raise ValueError(f"{where}, column {name}: {str(value)[:40]!r} is not a number: "
+                             f"remove it or run without --resume")
+    verdict = evaluate(metrics, run_criteria(spec.mode, run_mission(spec, task)),
+                       {"status": str(row.get("status"))})
+    return {**row, "passed": verdict.passed, "failed_criteria": _failed(verdict.results)}
 
 
 def write_run_log(spec: SweepSpec, index: int, path: str | Path) -> None:

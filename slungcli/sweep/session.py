@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from slungcli.sweep.runner import Task, tasks, validate_all
+from slungcli.sweep.runner import Task, rejudge, run_criteria, run_mission, tasks, validate_all
 from slungcli.sweep.spec import SweepSpec
-from slungcli.sweep.table import Partial, read_partial, read_table, write_table
+from slungcli.sweep.table import Partial, partial_path, read_partial, read_table, write_table
 
 
 @dataclass
@@ -38,10 +38,17 @@ def run_sweep(spec: SweepSpec, output: Path, jobs: int = 1, dask: str | None = N
     done: list[dict[str, Any]] = []
     if resume:
         kept = read_partial(output, spec.digest)
+        source = partial_path(output)
         if kept is None:
             expected = {t.index: (t.seed, dict(t.values)) for t in every}
-            kept = read_table(output, spec.keys, spec.digest, expected)
-        done = kept or []
+            required = tuple(run_criteria(spec.mode, run_mission(spec, every[0]))) if every \
+                else ()
+            kept = read_table(output, spec.keys, spec.digest, expected, required)
+            source = output
+        # judged again from their metrics: the passed column of a file is not trusted
+        by_index = {t.index: t for t in every}
+        done = [rejudge(spec, by_index[r["run"]], r, f"{source}: the row of run {r['run']}")
+                for r in (kept or []) if r["run"] in by_index]
     finished = {r["run"] for r in done}
     todo: list[Task] = [t for t in every if t.index not in finished]
     validate_all(spec, todo)

@@ -241,7 +241,8 @@ def _parquet_records(path: Path) -> tuple[list[str], list[dict[str, Any]]]:
 
 
 def read_table(results: Path, keys: tuple[str, ...], digest: str,
-               expected: dict[int, tuple[int, dict[str, Any]]]) -> list[dict[str, Any]] | None:
+               expected: dict[int, tuple[int, dict[str, Any]]],
+               required: tuple[str, ...] = ()) -> list[dict[str, Any]] | None:
     """The rows of an existing results table (None: no such file), for --resume without a
     sidecar. `expected`: run index -> (seed, varied values) of this sweep's runs. ValueError
     (one line) when the table is not a slung sweep table or belongs to another sweep (its
@@ -260,6 +261,11 @@ def read_table(results: Path, keys: tuple[str, ...], digest: str,
                          f"{', '.join(keys)}): written by another sweep; remove it or run "
                          f"without --resume")
     metric_names = header[len(fixed):-len(tail)]
+    for name in required:  # a criterion's metric: without it no row can be judged again
+        if name not in metric_names:
+            raise ValueError(f"{results}: no column {name} (a metric the sweep's criteria "
+                             f"judge): not a complete table of this sweep; remove it or run "
+                             f"without --resume")
     rows: dict[int, dict[str, Any]] = {}
     for record in records:
         if record[DIGEST_COLUMN] != digest:
@@ -284,8 +290,12 @@ def read_table(results: Path, keys: tuple[str, ...], digest: str,
             status, failed = record["status"], record["failed_criteria"]
         else:
             metrics = {name: _parse_cell(record[name]) for name in metric_names}
-            passed, wall_s = record["passed"] == "true", float(record["wall_s"])
+            passed, wall_s = record["passed"] == "true", _parse_cell(record["wall_s"])
             status, failed = record["status"], record["failed_criteria"]
+        if isinstance(wall_s, bool) or not isinstance(wall_s, int | float):
+            raise ValueError(f"{results}: the row of run {run}, column wall_s: "
+                             f"{str(wall_s)[:40]!r} is not a number: remove it or run "
+                             f"without --resume")
         rows[run] = {"run": run, "seed": seed, **values, "metrics": metrics, "status": status,
                      "passed": passed, "failed_criteria": failed, "wall_s": wall_s}
     return [rows[k] for k in sorted(rows)]
