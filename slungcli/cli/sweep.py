@@ -146,6 +146,13 @@ def sweep(
             from slungcli.sweep.dask import DASK_MISSING
 
             fail(DASK_MISSING)
+        if dask != "local":  # before any run: a wrong address fails in seconds, in one line
+            from slungcli.sweep.dask import DaskConnectError, probe_scheduler
+
+            try:
+                probe_scheduler(dask)
+            except DaskConnectError as exc:
+                fail(str(exc))
     for folder, flag in ((logs, "--logs"), (plots, "--plots")):
         if folder is not None:
             try:
