@@ -13,6 +13,7 @@ from slungcli.cli.common import (
     ScenarioOpt,
     app,
     console,
+    fail,
     flush_warnings,
     load_mission,
 )
@@ -34,8 +35,12 @@ def check(
     """
     m = load_mission(mission, scenario)
     from slungcli.sim import stability
+    from slungcli.sim.stability_flight import HoverCheckError
 
-    report = stability.check_hover(m)
+    try:
+        report = stability.check_hover(m)
+    except HoverCheckError as exc:  # no equilibrium, a delay too long to model: the key
+        fail(f"{m.source}: {exc}")
     flush_warnings()  # the mission's warnings before the result
     verdict = "STABLE" if report.stable else "UNSTABLE"
     swing = report.swing_mode

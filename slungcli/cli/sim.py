@@ -243,8 +243,17 @@ def sim(
         fail(f"{out}: would overwrite the log being re-run; give another --output")
     # before the run: a folder, an input, a path too long or a folder that takes no file
     check_output(out, "-o", [mission])
+    # The hover check (the log's stability metadata) before anything is said: a mission it
+    # cannot be made for is bad input, one line; the run is given the same report again.
+    from slungcli.sim import setup as sim_setup
     from slungcli.sim.closed_loop import simulate_to_file
+    from slungcli.sim.stability_flight import HoverCheckError
 
+    with sim_setup.reusing_hover_checks():
+        try:
+            sim_setup._check_hover(m)
+        except HoverCheckError as exc:
+            fail(f"{m.source}: {exc}")
     # Every input checked: say what the mission warns of now, the rest after the run. What
     # is printed is `slung.Run.warnings` (api.runs.warnings_of: the mission's own, then the
     # run's), in that order; the mission's warnings, queued as it was loaded, are among them.
@@ -253,9 +262,12 @@ def sim(
 
     def run(progress=None):  # the log is written as the run goes (memory bounded)
         try:
-            return simulate_to_file(m, out, progress=progress, mission_yaml=text)
+            with sim_setup.reusing_hover_checks():  # the report made above
+                return simulate_to_file(m, out, progress=progress, mission_yaml=text)
         except OSError as exc:
             fail(f"{out}: cannot write: {exc.strerror or exc}")
+        except HoverCheckError as exc:  # the hover check the log's metadata holds
+            fail(f"{m.source}: {exc}; {out} not written")
 
     from slungcli.cli.common import file_identity
 

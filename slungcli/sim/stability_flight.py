@@ -41,6 +41,21 @@ import numpy as np
 
 from slungcli.mission import Mission
 
+# The lifted state grows by N_INPUT per control period of sensor delay, and its eigenvalues
+# cost O(size^3) time and O(size^2) memory: at most MAX_DELAY_PERIODS periods (a lifted state of
+# at most 19 + 4 x 100 = 419: 1.4 MB a matrix, ~0.5 s on one core), else the check is refused
+# in one line (a delay of 1 s at a 1 kHz controller would be 4015 states: 63 s and ~1 GB).
+MAX_DELAY_PERIODS = 100
+
+
+class HoverCheckError(ValueError):
+    """The hover check cannot be made for this mission (bad input: one line naming the key)."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(f"{key}: {message}")
+        self.key, self.message = key, message
+
+
 N_INPUT = 4  # held between updates: rotor speed commands, or (T, tau_x, tau_y, tau_z)
 ZERO_Z = 1e-12  # |z| below this: a mode of the delay line with no dynamics (s = -inf)
 
@@ -273,11 +288,13 @@ def linearise(mission: Mission, reference_m: np.ndarray, chart):
         sol = root(loop.settled, d_eq, method="hybr", options={"xtol": 1e-13})
         d_eq = sol.x
         residual = float(np.abs(loop.settled(d_eq)).max())
-        if residual > 1e-9:
-            raise RuntimeError(f"found no hover equilibrium of the closed loop with the "
-                               f"controller's model (residual {residual:.3g})")
+        if not residual <= 1e-9:
+            raise HoverCheckError("controller.model", f"the closed loop with the controller's "
+                                  f"model has no hover equilibrium (residual {residual:.3g}): "
+                                  f"the model is too far from the vehicle to hover")
         if np.abs(d_eq[3:]).max() > 1e-6:
-            raise RuntimeError("the closed loop's hover equilibrium is not at rest and level")
+            raise HoverCheckError("controller.model", "the closed loop's hover equilibrium "
+                                  "with the controller's model is not at rest and level")
         d_eq[3:] = 0.0  # the chart of stability.py is exact for positions only
     v_eq = loop.g(d_eq)
     if loop.rotors:
@@ -336,6 +353,12 @@ def check_flight(mission: Mission, reference_m: np.ndarray, chart
     discrete = getattr(mission.controller, "rate_hz", None) is not None or delay > 0
     T_c = every * dt
     zero_modes = 0
+    periods = -(-delay // every)
+    if discrete and periods > MAX_DELAY_PERIODS:
+        raise HoverCheckError("sensors.delay_s", f"{delay * dt:g} s is {periods} control "
+                              f"periods of {T_c:g} s: the hover check models at most "
+                              f"{MAX_DELAY_PERIODS} (its state grows by {N_INPUT} a period); "
+                              f"give a shorter delay or a lower controller.rate_hz")
     if discrete:
         M = period_map(A, B, K, dt, every, delay)
         z, vectors = _sorted_eig(M, lambda v: -np.abs(v))
