@@ -210,17 +210,11 @@ class FlightInputs:
         if self.constant_wind:
             wind = self.wind_row
         else:
-            from slungcli.sim.wind import gust_wind
+            from slungcli.sim.wind import gust_wind_sorted
 
-            # the mean wherever no gust blows; gust_wind (elementwise) over the rows inside one
-            wind = np.empty((n, 3))
-            wind[:] = self.wind.mean_mps
-            t = np.arange(start, end) * self.dt
-            for gust in self.wind.gusts:
-                lo = int(np.searchsorted(t, gust.start_s, side="left"))
-                hi = int(np.searchsorted(t, gust.start_s + gust.duration_s, side="right"))
-                if lo < hi:
-                    wind[lo:hi] = gust_wind(t[lo:hi], self.wind)
+            # each gust on the rows it covers: linear in the gusts (1000 overlapping gusts, the
+            # most a mission may have, were once evaluated in full for each gust's rows)
+            wind = gust_wind_sorted(np.arange(start, end) * self.dt, self.wind)
         every = int(self.fp[FP_CONTROL_EVERY])
         countdown = int(self.work[W_COUNTDOWN])
         updates = 0 if countdown >= n else 1 + (n - 1 - countdown) // every

@@ -166,6 +166,26 @@ def turbulence_series(work: np.ndarray, noise: np.ndarray, h_m: float, airspeed_
     return out
 
 
+def gust_wind_sorted(time_s: np.ndarray, wind: Wind) -> np.ndarray:
+    """`gust_wind` at ascending times, in time linear in the gusts: each gust is evaluated on
+    the rows it covers only (found by bisection), and the gusts that cover a row are added in
+    their order, as `gust_wind` adds them (a gust that does not cover a row adds an exact
+    zero there), so the numbers are the same."""
+    t = np.asarray(time_s, dtype=float).reshape(-1)
+    out = np.empty((t.shape[0], 3))
+    out[:] = np.asarray(wind.mean_mps, dtype=float)
+    for gust in wind.gusts:
+        t0, d = float(gust.start_s), float(gust.duration_s)
+        if not d > 0.0:
+            raise ValueError(f"gust at {t0} s: duration_s must be > 0, got {d}")
+        lo = int(np.searchsorted(t, t0, side="left"))
+        hi = int(np.searchsorted(t, t0 + d, side="right"))
+        if lo < hi:
+            shape = 0.5 * (1.0 - np.cos(2.0 * math.pi * (t[lo:hi] - t0) / d))
+            out[lo:hi] += shape[:, None] * np.asarray(gust.peak_mps, dtype=float)
+    return out
+
+
 def gust_wind(time_s: np.ndarray, wind: Wind) -> np.ndarray:
     """Mean wind plus the 1-cosine gusts at the times given, (n, 3) m/s (REALISM.md, Wind):
     w(t) = (peak / 2)(1 - cos(2 pi (t - t0) / d)) for t0 <= t <= t0 + d, else 0; gusts add.
