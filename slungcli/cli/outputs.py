@@ -132,45 +132,79 @@ def output_mode(st: os.stat_result | None) -> int:
     return 0o666 & ~umask
 
 
+class StagedOutputs:
+    """Several outputs written whole or not at all, together: each is written to a temporary
+    file beside its target first (a device or FIFO in place: nothing to undo), and only when
+    every one is written are they renamed into place. Any write error is one line (exit 2) and
+    leaves no temporary file and no output replaced."""
+
+    def __init__(self) -> None:
+        self._staged: list[tuple[str, Path]] = []
+
+    def __enter__(self) -> StagedOutputs:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is not None:
+            self.discard()
+
+    def discard(self) -> None:
+        for tmp, _ in self._staged:
+            Path(tmp).unlink(missing_ok=True)
+        self._staged.clear()
+
+    def add(self, path: Path | str, data: bytes, flag: str = "") -> None:
+        import tempfile
+
+        path = Path(path)
+        where = f"{flag} {_shown(path)}" if flag else _shown(path)
+        try:
+            st = os.stat(path)
+        except FileNotFoundError:
+            st = None
+        except OSError as exc:
+            fail(f"{where}: cannot write: {exc.strerror}")
+        if st is not None and stat.S_ISDIR(st.st_mode):
+            fail(f"{where}: is a folder; give a file name")
+        if st is not None and not stat.S_ISREG(st.st_mode):
+            try:
+                with open(path, "wb") as handle:
+                    handle.write(data)
+            except OSError as exc:
+                fail(f"{where}: cannot write: {exc.strerror}; nothing written")
+            return
+        target = Path(os.path.realpath(path))
+        folder = target.parent
+        if not folder.is_dir():
+            fail(f"{where}: folder {_shown(folder)} does not exist")
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.name[:200]}.", suffix=".part",
+                                       dir=folder)
+        except OSError as exc:
+            fail(f"{where}: cannot write: {exc.strerror}; nothing written")
+        self._staged.append((tmp, target))
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(data)
+            os.chmod(tmp, output_mode(st))  # mkstemp makes it private
+        except OSError as exc:
+            fail(f"{where}: cannot write: {exc.strerror}; nothing written")
+
+    def commit(self) -> None:
+        """Rename every staged file into place (a rename in one folder needs no space)."""
+        try:
+            for tmp, target in self._staged:
+                os.replace(tmp, target)
+        except OSError as exc:
+            self.discard()
+            fail(f"{_shown(exc.filename or '')}: cannot write: {exc.strerror}")
+        self._staged.clear()
+
+
 def write_output(path: Path | str, data: bytes, flag: str = "") -> None:
     """Write `data` to `path`: a device or FIFO in place; else through a temporary file in the
     target's folder, renamed over it (a symlink's target replaced, the link kept). Any error is
     one line (exit 2) and leaves no temporary file."""
-    import tempfile
-
-    path = Path(path)
-    where = f"{flag} {_shown(path)}" if flag else _shown(path)
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        st = None
-    except OSError as exc:
-        fail(f"{where}: cannot write: {exc.strerror}")
-    if st is not None and stat.S_ISDIR(st.st_mode):
-        fail(f"{where}: is a folder; give a file name")
-    if st is not None and not stat.S_ISREG(st.st_mode):
-        try:
-            with open(path, "wb") as handle:
-                handle.write(data)
-        except OSError as exc:
-            fail(f"{where}: cannot write: {exc.strerror}")
-        return
-    target = Path(os.path.realpath(path))
-    folder = target.parent
-    if not folder.is_dir():
-        fail(f"{where}: folder {_shown(folder)} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name[:200]}.", suffix=".part", dir=folder)
-    except OSError as exc:
-        fail(f"{where}: cannot write: {exc.strerror}")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.chmod(tmp, output_mode(st))  # mkstemp makes it private
-        os.replace(tmp, target)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        fail(f"{where}: cannot write: {exc.strerror}; nothing written")
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with StagedOutputs() as outputs:
+        outputs.add(path, data, flag)
+        outputs.commit()

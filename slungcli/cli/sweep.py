@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
@@ -16,6 +17,7 @@ from slungcli.cli.common import (
     EXIT_FAILED,
     EXIT_SIGINT,
     EXIT_SIGTERM,
+    BadInputError,
     Terminated,
     app,
     console,
@@ -153,50 +155,81 @@ def sweep(
                 probe_scheduler(dask)
             except DaskConnectError as exc:
                 fail(str(exc))
-    for folder, flag in ((logs, "--logs"), (plots, "--plots")):
-        if folder is not None:
-            try:
-                folder.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                fail(f"{flag} {folder}: cannot make the folder: {exc.strerror}")
     if logs is not None and spec.mode == "check":
         fail("--logs: mode check flies no run, so it has no logs")
+    made_logs = logs is not None and not logs.exists()
+    if logs is not None:  # the runs write there (--plots: made with its figures, at the end)
+        try:
+            logs.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            fail(f"--logs {logs}: cannot make the folder: {exc.strerror}")
 
     from slungcli.sweep import session, summary
 
     progress = _Progress() if sys.stderr.isatty() and not quiet else None
+    start = time.perf_counter()
+    done: dict = {}
+
+    def finish(rows: list[dict]) -> None:
+        """Every report made in memory, then the table, --json and --junit written together
+        (all or none); the figures last."""
+        import json
+
+        from slungcli.cli.outputs import StagedOutputs
+        from slungcli.sweep.table import table_bytes
+
+        doc = summary.summarize(spec, rows, True)
+        doc["wall_s"] = time.perf_counter() - start
+        text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
+        rendered = None
+        if plots is not None:
+            from slungcli.sweep.figures import figures
+
+            rendered = figures(spec, rows)
+        with StagedOutputs() as staged:
+            staged.add(output, table_bytes(output, spec.keys, rows, spec.digest), "-o")
+            if json_out is not None and str(json_out) != "-":
+                staged.add(json_out, text.encode(), "--json")
+            if junit_out is not None:
+                staged.add(junit_out, summary.junit(doc).encode(), "--junit")
+            staged.commit()
+        done.update(doc=doc, text=text, rendered=rendered)
+
     try:
-        outcome = session.run_sweep(spec, output, jobs, dask, logs, resume, progress)
+        outcome = session.run_sweep(spec, output, jobs, dask, logs, resume, progress,
+                                    finish=finish)
+    except BadInputError as exc:  # an output that could not be written at the end
+        _remove_if_empty(logs if made_logs else None)
+        fail(f"{exc}; {_interrupted_state(output)}")
     except MissionError as exc:
+        _remove_if_empty(logs if made_logs else None)
         fail(str(exc))
     except ValueError as exc:
+        _remove_if_empty(logs if made_logs else None)
         fail(str(exc))
     except OSError as exc:  # a full disk, a folder made read-only meanwhile: the table's, a log's
+        _remove_if_empty(logs if made_logs else None)
         where = exc.filename or output
         fail(f"{where}: cannot write: {exc.strerror or exc}; {_interrupted_state(output)}")
     except KeyboardInterrupt as exc:
         stderr(f"slung: interrupted; {_interrupted_state(output)}")
         raise typer.Exit(EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT
                          ) from None
-    doc = summary.summarize(spec, outcome.rows, outcome.complete)
+    doc = done["doc"]
     doc["wall_s"] = outcome.wall_s
     if not quiet:
         _print(doc, spec, outcome, output,
                to_stdout=json_out is not None and str(json_out) == "-")
-    if json_out is not None:
-        import json
+    if json_out is not None and str(json_out) == "-":
+        sys.stdout.write(done["text"])
+    if done["rendered"] is not None:
+        from slungcli.analysis.figures.style import write_figure_set
 
-        text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
-        if str(json_out) == "-":
-            sys.stdout.write(text)
-        else:
-            _write(json_out, text.encode(), "--json")
-    if junit_out is not None:
-        _write(junit_out, summary.junit(doc).encode(), "--junit")
-    if plots is not None:
-        from slungcli.sweep.figures import write_figures
-
-        write_figures(spec, outcome.rows, plots)
+        try:
+            write_figure_set(done["rendered"], plots)
+        except OSError as exc:
+            fail(f"--plots {plots}: cannot write the figures: {exc.strerror or exc}; no "
+                 f"figure written")
     if doc["require_met"] is False:
         raise typer.Exit(EXIT_FAILED)
 
@@ -221,10 +254,11 @@ def _interrupted_state(output: Path) -> str:
             f"--resume runs the rest")
 
 
-def _write(path: Path, data: bytes, flag: str) -> None:
-    from slungcli.cli.common import write_atomic
-
-    write_atomic(path, data, flag)
+def _remove_if_empty(folder: Path | None) -> None:
+    """The --logs folder this sweep made, when the sweep failed before any log was in it."""
+    if folder is not None:
+        with contextlib.suppress(OSError):
+            folder.rmdir()
 
 
 def _one_run(spec, index: int, output: Path | None) -> None:

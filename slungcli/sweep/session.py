@@ -27,10 +27,14 @@ class Outcome:
 
 def run_sweep(spec: SweepSpec, output: Path, jobs: int = 1, dask: str | None = None,
               logs_dir: Path | None = None, resume: bool = False,
-              progress: Callable[[int, int], None] | None = None) -> Outcome:
+              progress: Callable[[int, int], None] | None = None,
+              finish: Callable[[list[dict[str, Any]]], None] | None = None) -> Outcome:
     """Run the sweep, write `output`; raises KeyboardInterrupt with the finished rows in the
     sidecar (`output` untouched), MissionError for a run's bad mission (before
     anything runs), ValueError for a sidecar or table of another sweep.
+
+    finish(rows), when given, is called at the end instead of writing the table (the sidecar is
+    removed after it returns, kept if it raises).
 
     resume: the rows of the `.partial` sidecar, or when there is none, of the table `output`
     itself (complete or not; it must be this sweep's), are kept and only the others run."""
@@ -80,6 +84,13 @@ def run_sweep(spec: SweepSpec, output: Path, jobs: int = 1, dask: str | None = N
         # left as it was. The finished rows stay in the sidecar, which --resume reads.
         partial.close(remove=len(rows) == 0)
         raise
-    write_table(output, spec.keys, rows, spec.digest)
+    if finish is None:
+        write_table(output, spec.keys, rows, spec.digest)
+    else:  # the caller writes the table (with its other reports, together)
+        try:
+            finish(rows)
+        except BaseException:
+            partial.close(remove=False)  # every finished row is still there: --resume
+            raise
     partial.close(remove=True)
     return Outcome(rows, True, len(todo), len(done), time.perf_counter() - start)

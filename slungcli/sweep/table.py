@@ -109,19 +109,24 @@ PARQUET_MISSING = ('Parquet needs pyarrow: pip install "slungcli[parquet]" (or w
                    '-o results.csv)')
 
 
-def write_table(path: Path, keys: tuple[str, ...], rows: list[dict[str, Any]],
-                digest: str) -> None:
-    """Write the table to `path` (.parquet: Parquet, else CSV), atomically."""
-    from slungcli.log.atomic import atomic_output
-
+def table_bytes(path: Path, keys: tuple[str, ...], rows: list[dict[str, Any]],
+                digest: str) -> bytes:
+    """The table's file (.parquet: Parquet, else CSV) as bytes."""
     if path.suffix.lower() == ".parquet":
         import pyarrow.parquet as pq
 
         buffer = io.BytesIO()
         pq.write_table(to_arrow(keys, rows, digest), buffer)
-        data = buffer.getvalue()
-    else:
-        data = to_csv(keys, rows, digest)
+        return buffer.getvalue()
+    return to_csv(keys, rows, digest)
+
+
+def write_table(path: Path, keys: tuple[str, ...], rows: list[dict[str, Any]],
+                digest: str) -> None:
+    """Write the table to `path` (.parquet: Parquet, else CSV), atomically."""
+    from slungcli.log.atomic import atomic_output
+
+    data = table_bytes(path, keys, rows, digest)
     with atomic_output(path) as handle:
         handle.write(data)
 
