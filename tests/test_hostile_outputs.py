@@ -396,3 +396,41 @@ def test_sweep_interrupted_during_set_up_says_what_is_true(call_slung, sweep_fil
     assert not out.exists() and not (tmp_path / "big.csv.partial").exists()
     line = err.strip().splitlines()[-1]
     assert f"{out} not written" in line and "finished runs are in" not in line, err
+
+
+# ---------------------------------------------------------------------------------------------
+# 16/17. A read-only file system (a tmpfs mounted read-only: root passes permission checks,
+# not EROFS)
+
+
+@pytest.fixture
+def read_only_folder(tmp_path) -> Path:
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(folder)],
+                          capture_output=True, check=False)
+    if done.returncode != 0:
+        pytest.skip("cannot mount a read-only tmpfs here (not root, or no mount)")
+    yield folder
+    subprocess.run(["umount", str(folder)], check=False)
+
+
+def test_read_only_outputs_are_refused_before_the_work(call_slung, log_copy, read_only_folder,
+                                                       tmp_path) -> None:
+    log = log_copy()
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text(SWEEP.format(mission="scenario: 3"))
+    ro = read_only_folder
+    for args in (("sim", "--scenario", "3", "--duration", "0.2", "-o", ro / "r.mcap"),
+                 ("analyze", log, "--plots", ro / "figs"),
+                 ("analyze", log, "--json", ro / "a.json"),
+                 ("plan", "--scenario", "3", "-o", ro / "p.csv"),
+                 ("layout", "-o", ro / "l.json"),
+                 ("export", log, "-o", ro / "e.csv"),
+                 ("sweep", sweep, "-o", ro / "r.csv"),
+                 ("sweep", sweep, "-o", tmp_path / "r.csv", "--plots", ro / "p"),
+                 ("sweep", sweep, "-o", tmp_path / "r.csv", "--json", ro / "s.json")):
+        line = one_line(*(call_slung(*args)[::2]))
+        assert "Read-only file system" in line, (args, line)
+    assert list(ro.iterdir()) == []
+    assert not (tmp_path / "r.csv").exists()
