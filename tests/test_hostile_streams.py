@@ -182,3 +182,16 @@ def test_jobs_capped_at_the_runs(call_slung, tmp_path: Path, monkeypatch) -> Non
     assert seen == [3]
     assert "-j 10000: the sweep has 3 runs, so 3 workers" in err
     assert time.perf_counter() - start < 30
+
+
+def test_analyze_json_to_a_closed_stdout_is_refused_before_the_work(tmp_path: Path) -> None:
+    log = tmp_path / "r.mcap"
+    made = subprocess.run(_slung("sim", "--scenario", "2", "--duration", "0.2", "-q", "-o", log),
+                          env=_env(), capture_output=True, timeout=60, check=False)
+    assert made.returncode == 0
+    for args in (("analyze", log, "--json", "-"), ("layout", "-o", "-")):
+        proc = subprocess.run(_slung(*args), env=_env(), stderr=subprocess.PIPE, text=True,
+                              timeout=60, preexec_fn=_closed(1), check=False)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1, proc.stderr  # no table first
+        assert "stdout is closed" in lines[0]

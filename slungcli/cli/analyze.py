@@ -107,7 +107,7 @@ def analyze(
     if from_s is not None and to_s is not None and not from_s < to_s:
         fail(f"--from {from_s:g} must be before --to {to_s:g}")
     window = {"from_s": from_s, "to_s": to_s}
-    from slungcli.cli.outputs import check_output, check_output_folder
+    from slungcli.cli.outputs import check_output, check_output_folder, check_stdout
 
     inputs = [*runs, criteria_file]
     if junit is not None:
@@ -116,6 +116,8 @@ def analyze(
         check_output(junit, "--junit", inputs)
     if json_out not in (None, "-"):
         check_output(Path(json_out), "--json", inputs)
+    elif json_out == "-":
+        check_stdout("--json")
     if plots is not None:  # before the work: a folder that takes no file fails now, not after
         check_output_folder(plots, "--plots")
     try:

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from slungcli.cli.common import app, fail, stderr, write_atomic
-from slungcli.cli.outputs import check_output
+from slungcli.cli.outputs import check_output, check_stdout
 
 # ---------------------------------------------------------------------------------------------
 # slung layout
@@ -32,7 +32,9 @@ def layout(
     the thrust and the body rates; the Log panel lists /events.
     """
     out = None if output == "-" else Path(output)
-    if out is not None:
+    if out is None:
+        check_stdout("-o")
+    else:
         if out.suffix.lower() != ".json":
             fail(f"{out}: the layout must be a .json file (or - for stdout)")
         check_output(out, "-o", [log])

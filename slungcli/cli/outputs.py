@@ -105,6 +105,17 @@ def check_output(path: Path | str, flag: str, inputs: Iterable[Path | str | None
     _probe_folder(target.parent, _shown(path), flag)
 
 
+def check_stdout(flag: str) -> None:
+    """`FLAG -` (write to stdout) when slung was started with stdout closed: refused before
+    the work, not after it."""
+    import sys
+
+    from slungcli._startup import ClosedStream
+
+    if isinstance(getattr(sys.stdout, "_stream", sys.stdout), ClosedStream):
+        fail(f"{flag} -: stdout is closed (the command was started with it closed)")
+
+
 def check_output_folder(folder: Path | str, flag: str) -> None:
     """An output folder (made if missing): refuse a path that is too long, a file, or one whose
     nearest existing folder takes no file; before any work is done."""

@@ -109,7 +109,7 @@ def sweep(
     output = output or Path(f"{sweep_file.stem}-results.csv")
     if output.suffix.lower() not in (".csv", ".parquet"):
         fail(f"{output}: the results table is .csv or .parquet")
-    from slungcli.cli.outputs import check_output, check_output_folder
+    from slungcli.cli.outputs import check_output, check_output_folder, check_stdout
 
     # every output checked before any run: none may be an input (the sweep file, its mission)
     inputs = [sweep_file, Path(spec.mission.source)]
@@ -120,6 +120,8 @@ def sweep(
     for path, flag in ((json_out, "--json"), (junit_out, "--junit")):
         if path is not None and str(path) != "-":
             check_output(path, flag, [*inputs, output])
+        elif path is not None:
+            check_stdout(flag)
     for folder, flag in ((logs, "--logs"), (plots, "--plots")):
         if folder is not None:
             check_output_folder(folder, flag)
