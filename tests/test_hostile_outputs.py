@@ -434,3 +434,14 @@ def test_read_only_outputs_are_refused_before_the_work(call_slung, log_copy, rea
         assert "Read-only file system" in line, (args, line)
     assert list(ro.iterdir()) == []
     assert not (tmp_path / "r.csv").exists()
+
+
+def test_a_sim_sweep_on_a_full_disk_leaves_no_sidecar_and_no_logs_folder(tmp_path) -> None:
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text("scenario: 3\nmethod: grid\nvary:\n  sim.duration_s: {values: [0.2, 0.3]}\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    code, _, err, _ = run_limited(["sweep", sweep, "-q", "-j", "1", "-o", out / "r.csv",
+                                   "--logs", out / "logs"], 20, tmp_path)
+    one_line(code, err)
+    assert list(out.iterdir()) == [], err  # no 0-byte r.csv.partial, no empty logs folder
