@@ -205,6 +205,10 @@ def entry() -> None:
             code = 1
         else:
             code = exc.code or 0
+    # the outcome is decided: a signal now would only turn it into a traceback
+    with contextlib.suppress(ValueError):  # not the main thread
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(OSError, ValueError):
             stream.flush()
