@@ -445,3 +445,17 @@ def test_a_sim_sweep_on_a_full_disk_leaves_no_sidecar_and_no_logs_folder(tmp_pat
                                    "--logs", out / "logs"], 20, tmp_path)
     one_line(code, err)
     assert list(out.iterdir()) == [], err  # no 0-byte r.csv.partial, no empty logs folder
+
+
+def test_a_fifo_without_a_reader_as_output_is_one_line_not_a_hang(run_slung, log_copy,
+                                                                   tmp_path) -> None:
+    log = log_copy()
+    fifo = tmp_path / "out.json"
+    os.mkfifo(fifo)
+    start = time.perf_counter()
+    try:  # a subprocess: a hang fails this test, not the whole run
+        code, _, err = run_slung("analyze", log, "--json", fifo, timeout=30)
+    except subprocess.TimeoutExpired:
+        pytest.fail("analyze --json FIFO waited for a reader")
+    line = one_line(code, err)
+    assert "no reader" in line and time.perf_counter() - start < 10

@@ -178,8 +178,10 @@ class StagedOutputs:
         if st is not None and stat.S_ISDIR(st.st_mode):
             fail(f"{where}: is a folder; give a file name")
         if st is not None and not stat.S_ISREG(st.st_mode):
+            from slungcli.log.atomic import open_in_place
+
             try:
-                with open(path, "wb") as handle:
+                with open_in_place(path, st) as handle:
                     handle.write(data)
             except OSError as exc:
                 fail(f"{where}: cannot write: {exc.strerror}; nothing written")

@@ -27,6 +27,26 @@ def new_file_mode(existing: os.stat_result | None) -> int:
     return 0o666 & ~umask
 
 
+def open_in_place(path: Path | str, existing: os.stat_result) -> BinaryIO:
+    """An existing device or FIFO opened for writing, as it is (never truncated by a rename). A
+    FIFO with no reader is an error (ENXIO) rather than a wait for one that may never come."""
+    import errno
+    import fcntl
+
+    flags = os.O_WRONLY | getattr(os, "O_CLOEXEC", 0)
+    if stat.S_ISFIFO(existing.st_mode):
+        try:
+            fd = os.open(path, flags | os.O_NONBLOCK)
+        except OSError as exc:
+            if exc.errno == errno.ENXIO:
+                raise OSError(errno.ENXIO, "a FIFO with no reader") from None
+            raise
+        fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) & ~os.O_NONBLOCK)
+    else:
+        fd = os.open(path, flags)
+    return os.fdopen(fd, "wb")
+
+
 @contextlib.contextmanager
 def atomic_output(path: Path | str) -> Iterator[BinaryIO]:
     """A binary file to write `path` through: `.NAME.XXXX.part` in the same folder, renamed to
@@ -43,7 +63,7 @@ def atomic_output(path: Path | str) -> Iterator[BinaryIO]:
         existing = None
     if existing is not None and not stat.S_ISREG(existing.st_mode) \
             and not stat.S_ISDIR(existing.st_mode):
-        with open(path, "wb") as handle:
+        with open_in_place(path, existing) as handle:
             yield handle
         return
     target = Path(os.path.realpath(path)) if path.is_symlink() else path
