@@ -3,54 +3,20 @@ handlers and the standard streams, before anything else is imported (typer, rich
 commands take ~0.1 s to import; a Ctrl-C or SIGTERM in that time is still one line and exit
 130 or 143, never a traceback or death by the signal).
 
-This module imports nothing but the standard library's os, signal and sys: it runs before the
-CLI package exists. A signal that arrives before it (while the interpreter itself starts: its
-`site` import, ~20 ms) is the interpreter's to handle.
+This module imports nothing but the standard library and `slungcli._signals` (itself only the
+standard library): it runs before the CLI package exists. A signal that arrives before it
+(while the interpreter itself starts: its `site` import, ~20 ms) is the interpreter's to
+handle.
 """
 
 from __future__ import annotations
 
 import contextlib
-import errno
 import os
 import signal
 import sys
 
-EXIT_SIGINT, EXIT_SIGTERM = 130, 143  # 128 + the signal number, as a shell reports them
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised by the handler installed here (and again by `slungcli.cli.main`): it
-    unwinds like Ctrl-C (every writer removes its temporary file on the way out) and ends with
-    exit 143."""
-
-
-def _on_sigterm(signum, frame) -> None:
-    raise Terminated()
-
-
-class ClosedStream:
-    """What stands for stdout when the program was started with it closed (`>&-`): writing to it
-    is an error (EBADF), reported like any other write error, but asking whether it is a
-    terminal is not."""
-
-    closed = False
-    encoding = "utf-8"
-    errors = "strict"
-
-    def write(self, text: str) -> int:
-        if not text:
-            return 0
-        raise OSError(errno.EBADF, "the stream was closed when slung started")
-
-    def flush(self) -> None:
-        pass
-
-    def isatty(self) -> bool:
-        return False
-
-    def fileno(self) -> int:
-        raise OSError(errno.EBADF, "the stream was closed when slung started")
+from slungcli._signals import EXIT_SIGINT, EXIT_SIGTERM, ClosedStream, Terminated, on_sigterm
 
 
 def prepare_streams() -> None:
@@ -84,7 +50,7 @@ def run() -> None:
     try:
         # not the main thread (an embedding program): keep its handler
         with contextlib.suppress(ValueError):
-            signal.signal(signal.SIGTERM, _on_sigterm)
+            signal.signal(signal.SIGTERM, on_sigterm)
         prepare_streams()
         from slungcli.cli import entry
     except KeyboardInterrupt as exc:

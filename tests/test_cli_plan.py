@@ -17,7 +17,7 @@ import pytest
 from conftest import other_stderr_lines
 
 import slungcli
-from slungcli.cli import common as cli_common  # where write_atomic looks up os.replace
+from slungcli.cli import outputs as cli_outputs  # where write_atomic looks up os.replace
 
 S2 = math.sqrt(15.0**2 + 10.0**2)  # scenario 3's horizontal distance
 S1 = math.hypot(7.0, -14.0 / 3.0)  # its safety point, 7/15 of the way
@@ -262,13 +262,13 @@ def test_write_atomic_leaves_nothing_when_the_write_fails(tmp_path, monkeypatch)
     def broken_replace(src, dst):
         raise KeyboardInterrupt  # e.g. Ctrl-C just before the rename
 
-    monkeypatch.setattr(cli_common.os, "replace", broken_replace)  # write_atomic's
+    monkeypatch.setattr(cli_outputs.os, "replace", broken_replace)  # write_atomic's
     with pytest.raises(KeyboardInterrupt):
-        cli_common.write_atomic(target, b"new content\n")
+        cli_outputs.write_atomic(target, b"new content\n")
     assert _files(tmp_path) == ["out.csv"]  # no .part file left
     assert target.read_text() == "old content\n"  # the old file is untouched
     monkeypatch.undo()
-    cli_common.write_atomic(target, b"new content\n")
+    cli_outputs.write_atomic(target, b"new content\n")
     assert target.read_text() == "new content\n"
 
 

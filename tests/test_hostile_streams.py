@@ -64,11 +64,14 @@ def test_signal_during_the_imports(sig: int, code: int, module: str) -> None:
 def test_the_console_script_starts_with_the_signal_handlers() -> None:
     text = (REPO / "pyproject.toml").read_text()
     assert 'slung = "slungcli._startup:run"' in text
-    # _startup imports only the standard library before it installs the handlers
-    source = (REPO / "slungcli" / "_startup.py").read_text()
-    imports = [line for line in source.splitlines() if line.startswith(("import ", "from "))]
-    assert imports == ["from __future__ import annotations", "import contextlib",
-                       "import errno", "import os", "import signal", "import sys"]
+    # _startup imports only the standard library (and _signals, the same) before it installs
+    # the handlers
+    for name in ("_startup", "_signals"):
+        source = (REPO / "slungcli" / f"{name}.py").read_text()
+        imports = [line.split()[1] for line in source.splitlines()
+                   if line.startswith(("import ", "from "))]
+        assert set(imports) <= {"__future__", "contextlib", "errno", "os", "signal", "sys",
+                                "slungcli._signals"}, imports
 
 
 # ---------------------------------------------------------------------------------------------

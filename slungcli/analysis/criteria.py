@@ -169,10 +169,11 @@ def parse_criteria_yaml(text: str, source: str) -> Criteria:
     optionally under a single top-level `criteria:` key."""
     import yaml
 
+    from slungcli.mission.text import _one_line
+
     # the mission and sweep files' loader: duplicate keys refused (not the last one kept
     # silently), aliases, depth and integers bounded
-    from slungcli.mission.files import _UniqueKeyLoader
-    from slungcli.mission.text import _one_line
+    from slungcli.mission.yaml_loader import _UniqueKeyLoader
 
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)

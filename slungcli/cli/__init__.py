@@ -214,8 +214,3 @@ def entry() -> None:
             stream.flush()
     os._exit(code)
 
-
-if __name__ == "__main__":
-    from slungcli._startup import run
-
-    run()

@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import EXIT_FAILED, app, console, fail, stderr, write_atomic
+from slungcli.cli.common import EXIT_FAILED, app, console, fail, stderr
 
 # ---------------------------------------------------------------------------------------------
 # slung analyze
@@ -197,13 +197,16 @@ def analyze(
         out.print(mission_diff_table(differences, labels))
         for label, verdict in zip(labels, verdicts, strict=True):
             out.print(f"{label}: {verdict_line(verdict)}")
-    if text is not None:
-        if json_out == "-":
-            sys.stdout.write(text)
-        else:
-            write_atomic(Path(json_out), text.encode(), "--json")
-    if junit_text is not None:
-        write_atomic(junit, junit_text.encode(), "--junit")
+    from slungcli.cli.outputs import StagedOutputs
+
+    with StagedOutputs() as staged:  # --json and --junit: both or neither
+        if text is not None and json_out != "-":
+            staged.add(Path(json_out), text.encode(), "--json")
+        if junit_text is not None:
+            staged.add(junit, junit_text.encode(), "--junit")
+        staged.commit()
+    if text is not None and json_out == "-":
+        sys.stdout.write(text)
     if rendered is not None:
         _write_plots(plots, rendered)
     if not all(r[5].passed for r in results):

@@ -1,5 +1,5 @@
 """What every command shares: the typer app and its root options, exit codes, bad input
-(`fail`), stderr and the safe console, pending mission warnings, atomic writes, loading the
+(`fail`), stderr and the safe console, pending mission warnings, loading the
 mission named on the command line.
 """
 
@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated, NoReturn
 import typer
 
 from slungcli import __version__
-from slungcli._startup import Terminated
+from slungcli._signals import Terminated
 from slungcli.cli.textsafe import safe_text
 
 if TYPE_CHECKING:
@@ -106,17 +106,6 @@ def flush_warnings() -> int:
         stderr(f"warning: {warning}")
     _pending_warnings.clear()
     return n
-
-
-def write_atomic(path: Path, data: bytes, flag: str = "") -> None:
-    """Write `data` to `path` whole or not at all (`outputs.write_output`: a temporary file in
-    the same folder, renamed; a device written in place); any error is one line, exit 2.
-
-    A reader never sees a half-written file under the final name, even after Ctrl-C.
-    """
-    from slungcli.cli.outputs import write_output
-
-    write_output(path, data, flag)
 
 
 PIPED_WIDTH = 120  # columns of a table when the output is a file or a pipe (COLUMNS overrides)

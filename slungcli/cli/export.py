@@ -7,8 +7,8 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import app, fail, stderr, write_atomic
-from slungcli.cli.outputs import check_output
+from slungcli.cli.common import app, fail, stderr
+from slungcli.cli.outputs import check_output, write_atomic
 
 # ---------------------------------------------------------------------------------------------
 # slung export

@@ -8,8 +8,8 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import app, fail, stderr, write_atomic
-from slungcli.cli.outputs import check_output, check_stdout
+from slungcli.cli.common import app, fail, stderr
+from slungcli.cli.outputs import check_output, check_stdout, write_atomic
 
 # ---------------------------------------------------------------------------------------------
 # slung layout

@@ -110,7 +110,7 @@ def check_stdout(flag: str) -> None:
     the work, not after it."""
     import sys
 
-    from slungcli._startup import ClosedStream
+    from slungcli._signals import ClosedStream
 
     if isinstance(getattr(sys.stdout, "_stream", sys.stdout), ClosedStream):
         fail(f"{flag} -: stdout is closed (the command was started with it closed)")
@@ -221,3 +221,6 @@ def write_output(path: Path | str, data: bytes, flag: str = "") -> None:
     with StagedOutputs() as outputs:
         outputs.add(path, data, flag)
         outputs.commit()
+
+
+write_atomic = write_output  # the name the commands used when it lived in cli.common

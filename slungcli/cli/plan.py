@@ -20,9 +20,8 @@ from slungcli.cli.common import (
     flush_warnings,
     load_mission,
     stderr,
-    write_atomic,
 )
-from slungcli.cli.outputs import check_output
+from slungcli.cli.outputs import check_output, write_atomic
 
 MAX_SAMPLE_RATE_HZ = 10_000.0
 DEFAULT_PLAN_RATE_HZ = 100.0
