@@ -13,7 +13,6 @@ from slungcli.cli.common import (
     MissionArg,
     ScenarioOpt,
     app,
-    check_folder,
     console,
     fail,
     flush_warnings,
@@ -52,11 +51,16 @@ def check(
         _along_path(m, along_path, samples, plot, as_json)
         return
     from slungcli.sim import stability
+    from slungcli.sim.stability_flight import HoverCheckError
 
-    report = stability.check_hover(m)
-    # a delivery (issue 19): also at the bottom of the lowering, the longest cable
-    lowered_mission = stability.lowered_mission(m)
-    lowered = stability.check_hover(lowered_mission) if lowered_mission is not None else None
+    try:
+        report = stability.check_hover(m)
+        # a delivery (issue 19): also at the bottom of the lowering, the longest cable
+        lowered_mission = stability.lowered_mission(m)
+        lowered = (stability.check_hover(lowered_mission) if lowered_mission is not None
+                   else None)
+    except HoverCheckError as exc:  # no equilibrium, a delay too long to model: the key
+        fail(f"{m.source}: {exc}")
     flush_warnings()  # the mission's warnings before the result
     stable = report.stable and (lowered is None or lowered.stable)
     verdict = "STABLE" if stable else "UNSTABLE"
@@ -218,7 +222,9 @@ def _along_path(m, along_path: bool, samples: int | None, plot: Path | None,
     if plot is not None:
         if plot.suffix.lower() != ".png":
             fail(f"{plot}: --plot must end in .png")
-        check_folder(plot)
+        from slungcli.cli.outputs import check_output
+
+        check_output(plot, "--plot", [m.source])
     report = stability_path.check_along_path(m, n)
     png = None if plot is None else stability_path.along_path_figure_png(m.name, report)
     flush_warnings()

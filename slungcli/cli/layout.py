@@ -8,7 +8,8 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import app, check_folder, fail, stderr, write_atomic
+from slungcli.cli.common import app, fail, stderr
+from slungcli.cli.outputs import check_output, check_stdout, write_atomic
 
 # ---------------------------------------------------------------------------------------------
 # slung layout
@@ -31,12 +32,12 @@ def layout(
     the thrust and the body rates; the Log panel lists /events.
     """
     out = None if output == "-" else Path(output)
-    if out is not None:
+    if out is None:
+        check_stdout("-o")
+    else:
         if out.suffix.lower() != ".json":
             fail(f"{out}: the layout must be a .json file (or - for stdout)")
-        if out.is_dir():
-            fail(f"{out}: is a folder; give a file name")
-        check_folder(out)
+        check_output(out, "-o", [log])
     from slungcli.log import layout as viewer_layout
 
     features: tuple[str, ...] = ()
@@ -56,5 +57,5 @@ def layout(
     if out is None:
         sys.stdout.write(text)
         return
-    write_atomic(out, text.encode())
+    write_atomic(out, text.encode(), "-o")
     stderr(f"wrote {out} (in Foxglove or Lichtblick: Layouts -> Import from file)")

@@ -15,15 +15,14 @@ from slungcli.cli.common import (
     MissionArg,
     ScenarioOpt,
     app,
-    check_folder,
     console,
     fail,
     flush_warnings,
     load_mission,
     stderr,
-    write_atomic,
 )
 from slungcli.cli.figformat import FormatOpt, figure_formats
+from slungcli.cli.outputs import check_output, write_atomic
 
 MAX_SAMPLE_RATE_HZ = 10_000.0
 DEFAULT_PLAN_RATE_HZ = 100.0
@@ -97,7 +96,7 @@ def plan(
     if output is not None:
         if output.suffix.lower() not in (".csv", ".json"):
             fail(f"{output}: --output must end in .csv or .json")
-        check_folder(output)
+        check_output(output, "-o", [m.source])
     if rate is not None:
         if not (math.isfinite(rate) and 0 < rate <= MAX_SAMPLE_RATE_HZ):
             fail(f"--rate: must be a number of Hz in (0, {MAX_SAMPLE_RATE_HZ:g}], got {rate:g}")
@@ -111,12 +110,14 @@ def plan(
     if plot is not None:
         if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
             fail(f"{plot}: --plot must end in .png, .pdf or .svg")
-        check_folder(plot)
+        check_output(plot, "--plot", [m.source])
         # the file named, then any other --format beside it (same name, that suffix)
         asked = figure_formats(formats) if formats else ()
         suffixes = dict.fromkeys([plot.suffix.lower().lstrip("."), *asked])
         plot_files = [plot if fmt == plot.suffix.lower().lstrip(".") else plot.with_suffix(
             f".{fmt}") for fmt in suffixes]
+        for extra in plot_files[1:]:
+            check_output(extra, "--format", [m.source])
     from slungcli.planning import report as plan_report
     from slungcli.planning.summary import plan_mission
 
@@ -137,6 +138,6 @@ def plan(
     else:
         console().print(plan_report.plan_table(m, summary))
     for path, data in files:
-        write_atomic(path, data)
+        write_atomic(path, data, "-o" if path == output else "--plot")
         if not as_json:
             stderr(f"wrote {path}")

@@ -10,13 +10,13 @@ import typer
 
 from slungcli.cli.common import (
     EXIT_FAILED,
-    check_folder,
     console,
     fail,
     flush_warnings,
     stderr,
     write_atomic,
 )
+from slungcli.cli.outputs import check_output
 from slungcli.cli.textsafe import safe_markup
 
 
@@ -30,11 +30,11 @@ def run_fastest(m, limits: list[str] | None, profile: str | None, seeds: str | N
         if output.suffix.lower() not in (".yaml", ".yml"):
             fail(f"{output}: with --fastest, --output is the mission written out and must end "
                  f"in .yaml or .yml")
-        check_folder(output)
+        check_output(output, "-o", [m.source])
     if plot is not None:
         if plot.suffix.lower() != ".png":
             fail(f"{plot}: --plot must end in .png")
-        check_folder(plot)
+        check_output(plot, "--plot", [m.source])
     if jobs is not None and jobs < 1:
         fail(f"-j {jobs}: must be at least 1")
     try:

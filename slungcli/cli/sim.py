@@ -237,25 +237,41 @@ def sim(
     out = output if output is not None else Path(f"{safe_stem(m.name)}.mcap")
     if out.suffix.lower() != ".mcap":
         fail(f"{out}: the log must be an .mcap file")
+    from slungcli.cli.outputs import check_output
+
     if mission is not None and mission.exists() and out.resolve() == mission.resolve():
         fail(f"{out}: would overwrite the log being re-run; give another --output")
+    # before the run: a folder, an input, a path too long or a folder that takes no file
+    check_output(out, "-o", [mission])
+    # The hover check (the log's stability metadata) before anything is said: a mission it
+    # cannot be made for is bad input, one line; the run is given the same report again.
+    from slungcli.sim import setup as sim_setup
     from slungcli.sim.closed_loop import simulate_to_file
+    from slungcli.sim.stability_flight import HoverCheckError
 
+    with sim_setup.reusing_hover_checks():
+        try:
+            sim_setup._check_hover(m)
+        except HoverCheckError as exc:
+            fail(f"{m.source}: {exc}")
     # Every input checked: say what the mission warns of now, the rest after the run. What
     # is printed is `slung.Run.warnings` (api.runs.warnings_of: the mission's own, then the
     # run's), in that order; the mission's warnings, queued as it was loaded, are among them.
     early = list(_pending_warnings)
     flush_warnings()
-    folder = out.parent if str(out.parent) else Path(".")
-    if not folder.is_dir():
-        fail(f"{out}: folder {folder} does not exist")
 
     def run(progress=None):  # the log is written as the run goes (memory bounded)
         try:
-            return simulate_to_file(m, out, progress=progress, mission_yaml=text)
+            with sim_setup.reusing_hover_checks():  # the report made above
+                return simulate_to_file(m, out, progress=progress, mission_yaml=text)
         except OSError as exc:
             fail(f"{out}: cannot write: {exc.strerror or exc}")
+        except HoverCheckError as exc:  # the hover check the log's metadata holds
+            fail(f"{m.source}: {exc}; {out} not written")
 
+    from slungcli.cli.common import file_identity
+
+    before = file_identity(out)  # to tell, on an interrupt, whether the log was written
     show_progress = not quiet and sys.stderr.isatty()
     bar = None
     if show_progress:
@@ -272,7 +288,7 @@ def sim(
     except KeyboardInterrupt as exc:
         if bar is not None:
             bar.stop()
-        interrupted(out, exc)
+        interrupted(out, exc, before)
     if bar is not None:
         bar.stop()
     from slungcli.api.runs import warnings_of

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
@@ -16,9 +17,9 @@ from slungcli.cli.common import (
     EXIT_FAILED,
     EXIT_SIGINT,
     EXIT_SIGTERM,
+    BadInputError,
     Terminated,
     app,
-    check_folder,
     console,
     fail,
     stderr,
@@ -108,11 +109,35 @@ def sweep(
         return
     if jobs is not None and jobs < 1:
         fail(f"-j {jobs}: must be at least 1")
-    jobs = jobs or os.cpu_count() or 1
     output = output or Path(f"{sweep_file.stem}-results.csv")
     if output.suffix.lower() not in (".csv", ".parquet"):
         fail(f"{output}: the results table is .csv or .parquet")
-    check_folder(output)
+    from slungcli.cli.outputs import check_output, check_output_folder, check_stdout
+
+    # every output checked before any run: none may be an input (the sweep file, its mission)
+    inputs = [sweep_file, Path(spec.mission.source)]
+    check_output(output, "-o", inputs)
+    from slungcli.sweep.table import partial_path
+
+    check_output(partial_path(output), "-o (its progress file)", inputs)
+    for path, flag in ((json_out, "--json"), (junit_out, "--junit")):
+        if path is not None and str(path) != "-":
+            check_output(path, flag, [*inputs, output])
+        elif path is not None:
+            check_stdout(flag)
+    for folder, flag in ((logs, "--logs"), (plots, "--plots")):
+        if folder is not None:
+            check_output_folder(folder, flag)
+    runs_to_make = spec.runs
+    if jobs is None:
+        jobs = min(os.cpu_count() or 1, runs_to_make)
+    elif jobs > runs_to_make:
+        if not quiet:
+            stderr(f"slung sweep: -j {jobs}: the sweep has {runs_to_make} run"
+                   f"{'s' if runs_to_make != 1 else ''}, so {runs_to_make} worker"
+                   f"{'s' if runs_to_make != 1 else ''}")
+        jobs = runs_to_make
+    jobs = max(jobs, 1)
     if output.suffix.lower() == ".parquet":
         try:
             import pyarrow  # noqa: F401
@@ -128,57 +153,118 @@ def sweep(
             from slungcli.sweep.dask import DASK_MISSING
 
             fail(DASK_MISSING)
+        if dask != "local":  # before any run: a wrong address fails in seconds, in one line
+            from slungcli.sweep.dask import DaskConnectError, probe_scheduler
+
+            try:
+                probe_scheduler(dask)
+            except DaskConnectError as exc:
+                fail(str(exc))
     fig_formats = figure_formats(formats)
-    for folder, flag in ((logs, "--logs"), (plots, "--plots")):
-        if folder is not None:
-            if folder.exists() and not folder.is_dir():
-                fail(f"{flag} {folder}: not a folder")
-            folder.mkdir(parents=True, exist_ok=True)
     if logs is not None and spec.mode == "check":
         fail("--logs: mode check flies no run, so it has no logs")
+    made_logs = logs is not None and not logs.exists()
+    if logs is not None:  # the runs write there (--plots: made with its figures, at the end)
+        try:
+            logs.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            fail(f"--logs {logs}: cannot make the folder: {exc.strerror}")
 
     from slungcli.sweep import session, summary
 
     progress = _Progress() if sys.stderr.isatty() and not quiet else None
+    start = time.perf_counter()
+    done: dict = {}
+
+    def finish(rows: list[dict]) -> None:
+        """Every report made in memory, then the table, --json and --junit written together
+        (all or none); the figures last."""
+        import json
+
+        from slungcli.cli.outputs import StagedOutputs
+        from slungcli.sweep.table import table_bytes
+
+        doc = summary.summarize(spec, rows, True)
+        doc["wall_s"] = time.perf_counter() - start
+        text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
+        rendered = None
+        if plots is not None:
+            from slungcli.sweep.figures import figures
+
+            rendered = figures(spec, rows, fig_formats)
+        with StagedOutputs() as staged:
+            staged.add(output, table_bytes(output, spec.keys, rows, spec.digest), "-o")
+            if json_out is not None and str(json_out) != "-":
+                staged.add(json_out, text.encode(), "--json")
+            if junit_out is not None:
+                staged.add(junit_out, summary.junit(doc).encode(), "--junit")
+            staged.commit()
+        done.update(doc=doc, text=text, rendered=rendered)
+
     try:
-        outcome = session.run_sweep(spec, output, jobs, dask, logs, resume, progress)
+        outcome = session.run_sweep(spec, output, jobs, dask, logs, resume, progress,
+                                    finish=finish)
+    except BadInputError as exc:  # an output that could not be written at the end
+        _remove_if_empty(logs if made_logs else None)
+        fail(f"{exc}; {_interrupted_state(output)}")
     except MissionError as exc:
+        _remove_if_empty(logs if made_logs else None)
         fail(str(exc))
     except ValueError as exc:
+        _remove_if_empty(logs if made_logs else None)
         fail(str(exc))
+    except OSError as exc:  # a full disk, a folder made read-only meanwhile: the table's, a log's
+        _remove_if_empty(logs if made_logs else None)
+        where = exc.filename or output
+        fail(f"{where}: cannot write: {exc.strerror or exc}; {_interrupted_state(output)}")
     except KeyboardInterrupt as exc:
-        stderr(f"slung: interrupted; the finished runs are in {output} (incomplete: "
-               f"{output}.partial; --resume runs the rest)")
+        stderr(f"slung: interrupted; {_interrupted_state(output)}")
         raise typer.Exit(EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT
                          ) from None
-    doc = summary.summarize(spec, outcome.rows, outcome.complete)
+    doc = done["doc"]
     doc["wall_s"] = outcome.wall_s
     if not quiet:
         _print(doc, spec, outcome, output,
                to_stdout=json_out is not None and str(json_out) == "-")
-    if json_out is not None:
-        import json
+    if json_out is not None and str(json_out) == "-":
+        sys.stdout.write(done["text"])
+    if done["rendered"] is not None:
+        from slungcli.analysis.figures.style import write_figure_set
 
-        text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
-        if str(json_out) == "-":
-            sys.stdout.write(text)
-        else:
-            _write(json_out, text.encode())
-    if junit_out is not None:
-        _write(junit_out, summary.junit(doc).encode())
-    if plots is not None:
-        from slungcli.sweep.figures import write_figures
-
-        write_figures(spec, outcome.rows, plots, fig_formats)
+        try:
+            write_figure_set(done["rendered"], plots)
+        except OSError as exc:
+            fail(f"--plots {plots}: cannot write the figures: {exc.strerror or exc}; no "
+                 f"figure written")
     if doc["require_met"] is False:
         raise typer.Exit(EXIT_FAILED)
 
 
-def _write(path: Path, data: bytes) -> None:
-    from slungcli.cli.common import write_atomic
+def _interrupted_state(output: Path) -> str:
+    """What an interrupted sweep leaves, as it is on disk: the finished rows in the progress
+    file (if it got that far), the table untouched (written only at the end)."""
+    from slungcli.sweep.table import partial_path
 
-    check_folder(path)
-    write_atomic(path, data)
+    sidecar = partial_path(output)
+    if not sidecar.is_file():
+        return f"no run finished; {output} not written"
+    try:
+        with sidecar.open("rb") as handle:
+            rows = max(sum(1 for _ in handle) - 1, 0)  # a header line, then one line a row
+    except OSError:
+        rows = 0
+    kept = f"{output} is as it was" if output.exists() else f"{output} not written"
+    if rows == 0:
+        return f"no run finished ({sidecar}); {kept}"
+    return (f"{rows} finished run{'s' if rows != 1 else ''} kept in {sidecar}; {kept}; "
+            f"--resume runs the rest")
+
+
+def _remove_if_empty(folder: Path | None) -> None:
+    """The --logs folder this sweep made, when the sweep failed before any log was in it."""
+    if folder is not None:
+        with contextlib.suppress(OSError):
+            folder.rmdir()
 
 
 def _one_run(spec, index: int, output: Path | None) -> None:
@@ -192,17 +278,21 @@ def _one_run(spec, index: int, output: Path | None) -> None:
         fail(f"{output}: --run K writes the run's log: give -o runK.mcap")
     if spec.mode == "check":
         fail("--run: mode check flies no run (run it with slung check on the run's mission)")
-    check_folder(output)
+    from slungcli.cli.outputs import check_output
+
+    check_output(output, "-o", [Path(spec.source), Path(spec.mission.source)])
+    from slungcli.cli.common import file_identity, interrupted
     from slungcli.mission import MissionError
 
+    before = file_identity(output)
     try:
         write_run_log(spec, index, output)
     except MissionError as exc:
         fail(str(exc))
+    except OSError as exc:
+        fail(f"{output}: cannot write: {exc.strerror or exc}")
     except KeyboardInterrupt as exc:
-        from slungcli.cli.common import interrupted
-
-        interrupted(output, exc)
+        interrupted(output, exc, before)
     stderr(f"slung sweep: run {index} written to {output} (slung analyze {output})")
 
 

@@ -1,7 +1,7 @@
 """A sweep from start to end: the tasks (minus those a --resume finds done), every run's mission
 validated first, the runs on the chosen backend, each finished row kept in the `.partial`
-sidecar, the table written at the end, or with the finished rows on Ctrl-C (sidecar kept: the
-file is marked incomplete)."""
+sidecar, the table written atomically at the end only: on Ctrl-C, SIGTERM or an error an
+existing table is left untouched and the finished rows stay in the sidecar (--resume)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from slungcli.sweep.runner import Task, tasks, validate_all
+from slungcli.sweep.runner import Task, rejudge, run_criteria, run_mission, tasks, validate_all
 from slungcli.sweep.spec import SweepSpec
-from slungcli.sweep.table import Partial, read_partial, read_table, write_table
+from slungcli.sweep.table import Partial, partial_path, read_partial, read_table, write_table
 
 
 @dataclass
@@ -27,10 +27,14 @@ class Outcome:
 
 def run_sweep(spec: SweepSpec, output: Path, jobs: int = 1, dask: str | None = None,
               logs_dir: Path | None = None, resume: bool = False,
-              progress: Callable[[int, int], None] | None = None) -> Outcome:
-    """Run the sweep, write `output`; raises KeyboardInterrupt after writing what finished
-    (the sidecar stays: `output` is incomplete), MissionError for a run's bad mission (before
+              progress: Callable[[int, int], None] | None = None,
+              finish: Callable[[list[dict[str, Any]]], None] | None = None) -> Outcome:
+    """Run the sweep, write `output`; raises KeyboardInterrupt with the finished rows in the
+    sidecar (`output` untouched), MissionError for a run's bad mission (before
     anything runs), ValueError for a sidecar or table of another sweep.
+
+    finish(rows), when given, is called at the end instead of writing the table (the sidecar is
+    removed after it returns, kept if it raises).
 
     resume: the rows of the `.partial` sidecar, or when there is none, of the table `output`
     itself (complete or not; it must be this sweep's), are kept and only the others run."""
@@ -38,10 +42,17 @@ def run_sweep(spec: SweepSpec, output: Path, jobs: int = 1, dask: str | None = N
     done: list[dict[str, Any]] = []
     if resume:
         kept = read_partial(output, spec.digest)
+        source = partial_path(output)
         if kept is None:
             expected = {t.index: (t.seed, dict(t.values)) for t in every}
-            kept = read_table(output, spec.keys, spec.digest, expected)
-        done = kept or []
+            required = tuple(run_criteria(spec.mode, run_mission(spec, every[0]))) if every \
+                else ()
+            kept = read_table(output, spec.keys, spec.digest, expected, required)
+            source = output
+        # judged again from their metrics: the passed column of a file is not trusted
+        by_index = {t.index: t for t in every}
+        done = [rejudge(spec, by_index[r["run"]], r, f"{source}: the row of run {r['run']}")
+                for r in (kept or []) if r["run"] in by_index]
     finished = {r["run"] for r in done}
     todo: list[Task] = [t for t in every if t.index not in finished]
     validate_all(spec, todo)
@@ -68,13 +79,18 @@ def run_sweep(spec: SweepSpec, output: Path, jobs: int = 1, dask: str | None = N
             from slungcli.sweep.local import run_local
 
             run_local(spec, todo, jobs, logs, on_rows)
-    except BaseException as exc:
-        if len(rows) > len(done) or isinstance(exc, KeyboardInterrupt):
-            partial.close(remove=False)  # the finished rows, marked incomplete
-            write_table(output, spec.keys, rows, spec.digest)
-        else:  # nothing ran (e.g. no scheduler): leave no table; a resumed sidecar stays
-            partial.close(remove=not done)
+    except BaseException:
+        # The table is written at the end only: an existing one (a complete earlier sweep) is
+        # left as it was. The finished rows stay in the sidecar, which --resume reads.
+        partial.close(remove=len(rows) == 0)
         raise
-    write_table(output, spec.keys, rows, spec.digest)
+    if finish is None:
+        write_table(output, spec.keys, rows, spec.digest)
+    else:  # the caller writes the table (with its other reports, together)
+        try:
+            finish(rows)
+        except BaseException:
+            partial.close(remove=False)  # every finished row is still there: --resume
+            raise
     partial.close(remove=True)
     return Outcome(rows, True, len(todo), len(done), time.perf_counter() - start)

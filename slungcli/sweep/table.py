@@ -12,16 +12,18 @@ test can drop it. Floats are written exactly (repr: they read back as the same f
 undefined metric is an empty cell (Parquet: null).
 
 While a sweep runs, each finished row is appended to `RESULTS.partial` (JSON lines after a
-header with the sweep's digest); a complete sweep removes it. Its presence marks RESULTS
-incomplete (an interrupted sweep writes the finished rows there too), and `--resume` reads it
-back and runs only the missing runs. Without a sidecar (a sweep killed before it wrote one, a
-table copied from elsewhere, a finished table), `--resume` reads the table itself
+header with the sweep's digest); a complete sweep removes it. RESULTS itself is written
+atomically at the end only (an interrupted sweep leaves an existing RESULTS as it was), and
+`--resume` reads the sidecar back and runs only the missing runs. Without a sidecar (a sweep
+killed before it wrote one, a table copied from elsewhere, a finished table), `--resume` reads
+the table itself
 (`read_table`): its digest column must be this sweep's, and each row's run, seed and varied
 values those this sweep gives that run.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -107,19 +109,24 @@ PARQUET_MISSING = ('Parquet needs pyarrow: pip install "slungcli[parquet]" (or w
                    '-o results.csv)')
 
 
-def write_table(path: Path, keys: tuple[str, ...], rows: list[dict[str, Any]],
-                digest: str) -> None:
-    """Write the table to `path` (.parquet: Parquet, else CSV), atomically."""
-    from slungcli.log.atomic import atomic_output
-
+def table_bytes(path: Path, keys: tuple[str, ...], rows: list[dict[str, Any]],
+                digest: str) -> bytes:
+    """The table's file (.parquet: Parquet, else CSV) as bytes."""
     if path.suffix.lower() == ".parquet":
         import pyarrow.parquet as pq
 
         buffer = io.BytesIO()
         pq.write_table(to_arrow(keys, rows, digest), buffer)
-        data = buffer.getvalue()
-    else:
-        data = to_csv(keys, rows, digest)
+        return buffer.getvalue()
+    return to_csv(keys, rows, digest)
+
+
+def write_table(path: Path, keys: tuple[str, ...], rows: list[dict[str, Any]],
+                digest: str) -> None:
+    """Write the table to `path` (.parquet: Parquet, else CSV), atomically."""
+    from slungcli.log.atomic import atomic_output
+
+    data = table_bytes(path, keys, rows, digest)
     with atomic_output(path) as handle:
         handle.write(data)
 
@@ -139,9 +146,15 @@ class Partial:
     def __init__(self, results: Path, digest: str, runs: int, rows: list[dict[str, Any]]):
         self.path = partial_path(results)
         self.handle = self.path.open("w", encoding="utf-8")
-        self.handle.write(json.dumps({"format": PARTIAL_FORMAT, "sweep": digest,
-                                      "runs": runs}) + "\n")
-        self.add(rows)
+        try:
+            self.handle.write(json.dumps({"format": PARTIAL_FORMAT, "sweep": digest,
+                                          "runs": runs}) + "\n")
+            self.add(rows)
+        except BaseException:  # a full disk: no empty or cut sidecar left behind
+            with contextlib.suppress(OSError):
+                self.handle.close()
+            self.path.unlink(missing_ok=True)
+            raise
 
     def add(self, rows: list[dict[str, Any]]) -> None:
         for row in rows:
@@ -149,7 +162,11 @@ class Partial:
         self.handle.flush()
 
     def close(self, remove: bool) -> None:
-        self.handle.close()
+        try:
+            self.handle.close()
+        except OSError:  # a full disk: the rows that reached the file are what it keeps
+            if not remove:
+                raise
         if remove:
             os.unlink(self.path)
 
@@ -229,7 +246,8 @@ def _parquet_records(path: Path) -> tuple[list[str], list[dict[str, Any]]]:
 
 
 def read_table(results: Path, keys: tuple[str, ...], digest: str,
-               expected: dict[int, tuple[int, dict[str, Any]]]) -> list[dict[str, Any]] | None:
+               expected: dict[int, tuple[int, dict[str, Any]]],
+               required: tuple[str, ...] = ()) -> list[dict[str, Any]] | None:
     """The rows of an existing results table (None: no such file), for --resume without a
     sidecar. `expected`: run index -> (seed, varied values) of this sweep's runs. ValueError
     (one line) when the table is not a slung sweep table or belongs to another sweep (its
@@ -248,6 +266,11 @@ def read_table(results: Path, keys: tuple[str, ...], digest: str,
                          f"{', '.join(keys)}): written by another sweep; remove it or run "
                          f"without --resume")
     metric_names = header[len(fixed):-len(tail)]
+    for name in required:  # a criterion's metric: without it no row can be judged again
+        if name not in metric_names:
+            raise ValueError(f"{results}: no column {name} (a metric the sweep's criteria "
+                             f"judge): not a complete table of this sweep; remove it or run "
+                             f"without --resume")
     rows: dict[int, dict[str, Any]] = {}
     for record in records:
         if record[DIGEST_COLUMN] != digest:
@@ -272,8 +295,12 @@ def read_table(results: Path, keys: tuple[str, ...], digest: str,
             status, failed = record["status"], record["failed_criteria"]
         else:
             metrics = {name: _parse_cell(record[name]) for name in metric_names}
-            passed, wall_s = record["passed"] == "true", float(record["wall_s"])
+            passed, wall_s = record["passed"] == "true", _parse_cell(record["wall_s"])
             status, failed = record["status"], record["failed_criteria"]
+        if isinstance(wall_s, bool) or not isinstance(wall_s, int | float):
+            raise ValueError(f"{results}: the row of run {run}, column wall_s: "
+                             f"{str(wall_s)[:40]!r} is not a number: remove it or run "
+                             f"without --resume")
         rows[run] = {"run": run, "seed": seed, **values, "metrics": metrics, "status": status,
                      "passed": passed, "failed_criteria": failed, "wall_s": wall_s}
     return [rows[k] for k in sorted(rows)]
