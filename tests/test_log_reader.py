@@ -282,3 +282,19 @@ def test_a_bad_cable_length_or_scene_value_is_refused(data: bytes) -> None:
             **values, key: value} if name == "slung.scene" else values)
         with pytest.raises(LogError, match=key):
             read_run(io.BytesIO(changed))
+
+
+def test_a_large_file_of_zeros_with_a_footer_is_refused_at_once(tmp_path: Path) -> None:
+    """Issue 16, 11: the MCAP magic, then 200 MB of zeros (sparse), then a footer without a
+    summary: refused from the record heads in well under a second, not parsed for minutes."""
+    magic = b"\x89MCAP0\r\n"
+    path = tmp_path / "zeros.mcap"
+    with path.open("wb") as handle:
+        handle.write(magic + struct.pack("<BQII", 0x01, 8, 0, 0))
+        handle.truncate(8 + 17 + 200_000_000)
+        handle.seek(0, 2)
+        handle.write(struct.pack("<BQQQI", 0x02, 20, 0, 0, 0) + magic)
+    start = time.perf_counter()
+    with pytest.raises(LogError, match="corrupt"), path.open("rb") as handle:
+        read_run(handle)
+    assert time.perf_counter() - start < 1.0

@@ -18,8 +18,8 @@ from slungcli.cli.common import (
     flush_warnings,
     load_mission,
     stderr,
-    write_atomic,
 )
+from slungcli.cli.outputs import write_atomic
 from slungcli.cli.textsafe import safe_markup
 
 # ---------------------------------------------------------------------------------------------

@@ -14,9 +14,8 @@ from slungcli.cli.common import (
     fail,
     flush_warnings,
     stderr,
-    write_atomic,
 )
-from slungcli.cli.outputs import check_output
+from slungcli.cli.outputs import check_output, write_atomic
 from slungcli.cli.textsafe import safe_markup
 
 

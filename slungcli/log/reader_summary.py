@@ -154,6 +154,7 @@ def _stream_file(stream: BinaryIO, messages: bool = True
     from mcap.records import Attachment, Channel, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
 
+    _check_record_heads(stream)
     topics: dict[int, str] = {}
     encodings: dict[int, str] = {}
     schemas: dict[str, bytes] = {}
@@ -190,6 +191,27 @@ def _stream_file(stream: BinaryIO, messages: bool = True
             got[1].extend(datas)
     return _Summary(topics, [], [], {}, tuple(metadata), attachments, messages, encodings,
                     schemas), metadata
+
+
+def _check_record_heads(stream: BinaryIO) -> None:
+    """Walk the data section's record heads (opcode, length) before a record-by-record read:
+    a file of zeros, or one whose records run past its end, is refused at once instead of being
+    parsed for seconds. Only the heads are read: a few hundred seeks for a long log."""
+    size = stream.seek(0, 2)
+    at = 8
+    while at < size - 8:
+        stream.seek(at)
+        head = stream.read(9)
+        if len(head) < 9:
+            break
+        opcode, length = head[0], struct.unpack_from("<Q", head, 1)[0]
+        if opcode == 0x02:  # the footer
+            return
+        if not 0x01 <= opcode <= 0x10 or at + 9 + length > size:
+            raise LogError(f"corrupt MCAP file: no valid record at byte {at} (opcode "
+                           f"{opcode:#04x}, length {length})")
+        at += 9 + length
+    raise LogError("truncated or corrupt MCAP file: its records do not end at its footer")
 
 
 def _record_at(stream: BinaryIO, at: int, opcode: int) -> _Cursor:
