@@ -298,3 +298,16 @@ def test_a_large_file_of_zeros_with_a_footer_is_refused_at_once(tmp_path: Path) 
     with pytest.raises(LogError, match="corrupt"), path.open("rb") as handle:
         read_run(handle)
     assert time.perf_counter() - start < 1.0
+
+
+def test_a_device_or_fifo_is_not_a_log(tmp_path: Path) -> None:
+    """Issue 16, 25: /dev/zero was 'empty file'; a FIFO would block the reader."""
+    import os
+
+    from slungcli.api.runs import read_record
+
+    fifo = tmp_path / "pipe.mcap"
+    os.mkfifo(fifo)
+    for path in (Path("/dev/zero"), fifo):
+        with pytest.raises(LogError, match="not a regular file"):
+            read_record(path)

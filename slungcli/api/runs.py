@@ -247,6 +247,8 @@ def read_record(path: PathLike, topics: Sequence[str] | None = None,
         raise LogError(f"{path}: no such file")
     if path.is_dir():
         raise LogError(f"{path}: is a folder, not a log")
+    if not path.is_file():  # before opening: a FIFO would block, a device never end
+        raise LogError(f"{path}: not a regular file (a device, FIFO or socket), not a log")
     try:
         if path.stat().st_size == 0:
             raise LogError(f"{path}: empty file, not an MCAP file")
