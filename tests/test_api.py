@@ -398,7 +398,7 @@ def test_analyze_is_slung_analyze(call_slung, scenario2_log) -> None:
     assert result.passed is entry["passed"] is (code == 0)
     assert [r.name for r in result.results] == [c["name"] for c in entry["criteria"]]
     assert [f.message for f in result.failures] == [
-        c["message"] for c in entry["criteria"] if not c["passed"]]
+        c["message"] for c in entry["criteria"] if c["result"] == "fail"]
     code, out, _ = call_slung("analyze", scenario2_log)
     assert result.verdict in out.splitlines()  # the verdict line, as printed
     assert result.to_dict()["metrics"] == entry["metrics"]
@@ -423,7 +423,7 @@ def test_analyze_criteria_and_window_are_the_cli_options(call_slung, scenario2_l
                               "--max", f"swing.peak_deg={limit!r}")
     entry = json.loads(out)["runs"][0]
     assert code == 1 and not entry["passed"]
-    cli_failures = [c for c in entry["criteria"] if not c["passed"]]
+    cli_failures = [c for c in entry["criteria"] if c["result"] == "fail"]
     assert [c["name"] for c in cli_failures] == ["swing.peak_deg"]
     assert cli_failures[0]["value"] == peak
     # the window: --from / --to

@@ -287,7 +287,8 @@ def test_diverged_log_fails_without_criteria_and_is_analysed_to_its_end(call_slu
     assert "diverged" in row and "FAIL" in row
     # the status and the two default limits: alpha 3 is unstable at hover (sim stores the
     # check's result), the swing growth is not defined on 0.4 s (not applied)
-    assert verdict_text(out).startswith("FAIL: 2 of 3 criteria failed: the run diverged")
+    assert verdict_text(out).startswith("FAIL: 2 of 2 criteria failed, 1 skipped "
+                                        "(swing.growth_rate_1ps n/a): the run diverged")
     assert "stability.max_real_part_1ps" in table_row(out, "stability.max_real_part_1ps")
 
     code, doc, _ = analyze_json(call_slung, logs.diverged)
@@ -298,7 +299,7 @@ def test_diverged_log_fails_without_criteria_and_is_analysed_to_its_end(call_slu
     assert [c["name"] for c in doc["criteria"]] == ["run.status",
                                                      "stability.max_real_part_1ps",
                                                      "swing.growth_rate_1ps"]
-    assert [c["name"] for c in doc["criteria"] if not c["passed"]] == [
+    assert [c["name"] for c in doc["criteria"] if c["result"] == "fail"] == [
         "run.status", "stability.max_real_part_1ps"]  # alpha 3: unstable at hover (ERRATA)
     # every sample up to the last one counts
     m = doc["metrics"]
@@ -646,7 +647,7 @@ def test_mission_criteria_are_applied(call_slung, logs: Logs) -> None:
 
     code, doc, err = analyze_json(call_slung, logs.weak)
     assert code == 1
-    [failure] = [c for c in doc["criteria"] if not c["passed"]]
+    [failure] = [c for c in doc["criteria"] if c["result"] == "fail"]
     assert failure["name"] == "swing.settling_time_s" and failure["max"] == 4.0
     assert "mission criteria" in failure["source"]
 
@@ -934,9 +935,11 @@ def test_a_stable_run_passes_the_default_limits(call_slung, logs: Logs) -> None:
     code, doc, err = analyze_json(call_slung, logs.s3_full)
     assert code == 0, err
     by_name = {c["name"]: c for c in doc["criteria"]}
-    assert by_name["swing.growth_rate_1ps"]["passed"]
     assert by_name["swing.growth_rate_1ps"]["source"] == "default"
     growth = doc["metrics"]["swing.growth_rate_1ps"]
+    # met when defined; skipped (neither met nor failed) when the swing has no peaks
+    expected = "skipped" if growth is None else "pass"
+    assert by_name["swing.growth_rate_1ps"]["result"] == expected
     assert growth is None or growth < 0.0
 
 
@@ -1004,7 +1007,7 @@ def test_a_log_with_a_missing_or_unknown_status_fails(call_slung, logs: Logs, tm
     copy = copy_log(logs.s1, tmp_path / "copy.mcap", edit_metadata=edit)
     code, doc, _ = analyze_json(call_slung, copy)
     assert code == 1
-    [failure] = [c for c in doc["criteria"] if not c["passed"]]
+    [failure] = [c for c in doc["criteria"] if c["result"] == "fail"]
     assert failure["name"] == "run.status" and words in failure["message"]
     # the same copy with its status kept passes: the failure is the status alone
     assert analyze_json(call_slung, copy_log(logs.s1, tmp_path / "ok.mcap"))[0] == 0

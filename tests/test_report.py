@@ -284,6 +284,38 @@ def test_defaults_are_not_applied_to_undefined_metrics():
     assert not user.passed and "0 swing peaks above the noise floor" in user.failures[0].message
 
 
+def test_a_default_not_applied_is_skipped_not_met():
+    """Issue 17 A.4: `swing.growth_rate_1ps n/a (default: n/a)` is SKIP in the table, not counted
+    among the criteria met, `<skipped/>` in JUnit and `skipped` in JSON."""
+    metrics = {**METRICS_OK, "stability.max_real_part_1ps": -0.5, "swing.growth_rate_1ps": None}
+    c = parse_criteria({"tracking.final_m": {"max": 0.01}})
+    v = evaluate(metrics, c, META)
+    assert v.passed and not v.failures
+    growth = next(r for r in v.results if r.name == "swing.growth_rate_1ps")
+    assert growth.skipped and not growth.passed and growth.outcome == "skipped"
+    assert [r.name for r in v.skipped] == ["swing.growth_rate_1ps"]
+    line = verdict_line(v)
+    assert line.startswith("PASS: all 3 criteria met, 1 skipped"), line
+    assert "swing.growth_rate_1ps n/a" in line
+    row = next(x for x in render(render_report(metrics, v, META)).splitlines()
+               if "swing.growth_rate_1ps" in x)
+    assert "SKIP" in row and "PASS" not in row
+    case = next(c for c in ET.fromstring(junit_xml(v, META).encode()).iter("testcase")
+                if c.get("name") == "swing.growth_rate_1ps")
+    assert case.find("skipped") is not None and case.find("failure") is None
+    root = ET.fromstring(junit_xml(v, META).encode())
+    assert root.get("skipped") == "1" and root.find("testsuite").get("skipped") == "1"
+    doc = run_document(metrics, c, v, META)
+    entry = next(e for e in doc["criteria"] if e["name"] == "swing.growth_rate_1ps")
+    assert entry["result"] == "skipped" and entry["skipped"] is True
+    assert entry["passed"] is None  # neither met nor failed
+    assert next(e for e in doc["criteria"] if e["name"] == "tracking.final_m")["result"] == "pass"
+    # a skipped default does not rescue a failing run, nor hide among its failures
+    bad = evaluate({**metrics, "tracking.final_m": 0.5}, c, META)
+    assert not bad.passed and [r.name for r in bad.failures] == ["tracking.final_m"]
+    assert verdict_line(bad).startswith("FAIL: 1 of 3 criteria failed, 1 skipped")
+
+
 def test_a_none_metric_fails_with_the_reason_computed_for_the_run():
     """Issue 8 A.3: the real reason, not a generic message."""
     c = parse_criteria({"swing.settling_time_s": {"max": 4}, "swing.decay_peak_count": {"min": 3}})

@@ -49,7 +49,9 @@ def run_document(metrics: Mapping[str, MetricValue], criteria: Criteria, verdict
                           "min_source": lim.min_source or None,
                           "max_source": lim.max_source or None}
                    for name, lim in criteria.items()},
-        "criteria": [{"name": r.name, "passed": r.passed, "value": _json_number(r.value),
+        "criteria": [{"name": r.name, "passed": None if r.skipped else r.passed,
+                      "result": r.outcome,
+                      "skipped": r.skipped, "value": _json_number(r.value),
                       "min": r.min, "max": r.max, "unit": r.unit, "source": r.source,
                       "message": r.message} for r in verdict.results],
     }
@@ -109,15 +111,18 @@ def junit_report(suites: Sequence[tuple[Verdict, Mapping[str, str] | None, str |
 
     n_all = sum(len(v.results) for v, _, _ in suites)
     f_all = sum(len(v.failures) for v, _, _ in suites)
+    s_all = sum(len(v.skipped) for v, _, _ in suites)
     root = ET.Element("testsuites", {"name": "slung analyze", "tests": str(n_all),
-                                     "failures": str(f_all), "errors": "0", "skipped": "0",
+                                     "failures": str(f_all), "errors": "0",
+                                     "skipped": str(s_all),
                                      "time": "0"})
     for verdict, metadata, suite_name in suites:
         run = run_summary(metadata or {})
         mission = run["mission"] or "run"
         name = suite_name or f"slung analyze {mission}"
         n, f = len(verdict.results), len(verdict.failures)
-        counts = {"tests": str(n), "failures": str(f), "errors": "0", "skipped": "0",
+        counts = {"tests": str(n), "failures": str(f), "errors": "0",
+                  "skipped": str(len(verdict.skipped)),
                   "time": "0"}
         suite = ET.SubElement(root, "testsuite", {"name": name, **counts})
         props = ET.SubElement(suite, "properties")
@@ -126,7 +131,9 @@ def junit_report(suites: Sequence[tuple[Verdict, Mapping[str, str] | None, str |
         for r in verdict.results:
             case = ET.SubElement(suite, "testcase",
                                  {"classname": f"slung.{mission}", "name": r.name, "time": "0"})
-            if r.passed:
+            if r.skipped:
+                ET.SubElement(case, "skipped", {"message": r.message})
+            elif r.passed:
                 ET.SubElement(case, "system-out").text = r.message
             else:
                 failure = ET.SubElement(case, "failure", {"message": r.message,

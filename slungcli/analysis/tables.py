@@ -33,7 +33,8 @@ def _heading_of(name: str) -> str:
 def metrics_table(metrics: Mapping[str, MetricValue], verdict: Verdict | None = None,
                   title: str | None = None) -> Any:
     """A rich Table: one section per heading, a row per metric with value, unit, limit and
-    PASS / FAIL where a limit is set; the run status row first."""
+    PASS / FAIL where a limit is set (SKIP: a default limit on a metric this run does not
+    define); the run status row first."""
     from rich.table import Table
     from rich.text import Text
 
@@ -45,6 +46,8 @@ def metrics_table(metrics: Mapping[str, MetricValue], verdict: Verdict | None = 
         r = results.get(name)
         if r is None:
             return Text("")
+        if r.skipped:
+            return Text("SKIP", style="bold yellow")
         return Text("PASS", style="bold green") if r.passed else Text("FAIL", style="bold red")
 
     def heading(text: str) -> None:

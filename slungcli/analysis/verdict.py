@@ -32,6 +32,14 @@ class CriterionResult:
     max: float | None = None
     unit: str = ""
     source: str = ""  # where the limits came from
+    # a default limit on a metric this run does not define: neither met nor failed (SKIP in
+    # the table, <skipped/> in JUnit, "skipped" in JSON); `passed` is then False
+    skipped: bool = False
+
+    @property
+    def outcome(self) -> str:
+        """'pass', 'fail' or 'skipped'."""
+        return "skipped" if self.skipped else ("pass" if self.passed else "fail")
 
 
 @dataclass(frozen=True)
@@ -41,7 +49,11 @@ class Verdict:
 
     @property
     def failures(self) -> tuple[CriterionResult, ...]:
-        return tuple(r for r in self.results if not r.passed)
+        return tuple(r for r in self.results if not r.passed and not r.skipped)
+
+    @property
+    def skipped(self) -> tuple[CriterionResult, ...]:
+        return tuple(r for r in self.results if r.skipped)
 
 
 def run_summary(metadata: Mapping[str, str]) -> dict[str, str | None]:
@@ -105,9 +117,9 @@ def _default_result(limit: Limit, what: str, value: MetricValue, reason: str | N
     unit = info.unit if info else ""
     if value is None:
         why = reason or (info.undefined_when if info else "") or "no value"
-        return CriterionResult(name, True, f"{name} is not defined for this run ({why}); the "
-                               "default limit is not applied", None, limit.min, limit.max, unit,
-                               DEFAULT_SOURCE)
+        return CriterionResult(name, False, f"{name} is not defined for this run ({why}); the "
+                               "default limit is not applied (skipped)", None, limit.min,
+                               limit.max, unit, DEFAULT_SOURCE, skipped=True)
     result = _check(name, value, limit, True)
     if not result.passed:
         result = replace(result, message=f"{result.message[:-len('(default)')]}(default: "
@@ -133,12 +145,17 @@ def evaluate(metrics: Mapping[str, MetricValue], criteria: Criteria,
     for name, limit in criteria.items():
         results.append(_check(name, metrics.get(name), limit, name in metrics,
                               reasons.get(name)))
-    return Verdict(all(r.passed for r in results), tuple(results))
+    return Verdict(all(r.passed or r.skipped for r in results), tuple(results))
 
 
 def verdict_line(verdict: Verdict) -> str:
-    """'PASS: 3 criteria met' / 'FAIL: 1 of 3 criteria failed: tracking.final_m = ... > max ...'."""
-    n = len(verdict.results)
+    """'PASS: 3 criteria met' / 'FAIL: 1 of 3 criteria failed: tracking.final_m = ... > max ...';
+    a skipped default is not counted among those met ('PASS: all 3 criteria met, 1 skipped
+    (swing.growth_rate_1ps n/a)')."""
+    skipped = verdict.skipped
+    n = len(verdict.results) - len(skipped)
+    skip = (f", {len(skipped)} skipped ({', '.join(f'{r.name} n/a' for r in skipped)})"
+            if skipped else "")
     if verdict.passed:
         if all(r.name == STATUS_CRITERION or r.source == DEFAULT_SOURCE for r in verdict.results):
             said = {"stability.max_real_part_1ps": "stable at hover",
@@ -147,6 +164,7 @@ def verdict_line(verdict: Verdict) -> str:
                 said.get(r.name, r.name) if r.value is not None else f"{r.name} n/a"
                 for r in verdict.results if r.source == DEFAULT_SOURCE]
             return "PASS: " + ", ".join(parts) + "; no limits set"
-        return f"PASS: all {n} criteria met"
+        return f"PASS: all {n} criteria met{skip}"
     fails = verdict.failures
-    return f"FAIL: {len(fails)} of {n} criteria failed: " + "; ".join(r.message for r in fails)
+    return (f"FAIL: {len(fails)} of {n} criteria failed{skip}: "
+            + "; ".join(r.message for r in fails))

@@ -72,7 +72,7 @@ def log_name(index: int, runs: int) -> str:
 
 
 def _failed(results: Any) -> str:
-    return ";".join(r.name for r in results if not r.passed)
+    return ";".join(r.name for r in results if not r.passed and not r.skipped)
 
 
 def execute(spec: SweepSpec, task: Task, logs_dir: str | None = None) -> dict[str, Any]:
