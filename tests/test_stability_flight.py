@@ -279,3 +279,28 @@ def test_slung_check_slow_controller_is_unstable(call_slung, write_mission) -> N
     code, out, err = call_slung("check", write_mission(flight_text("  rate_hz: 10\n")))
     assert code == 1, err
     assert "UNSTABLE" in out and "discrete time at 10 Hz" in out
+
+
+def test_slung_check_of_a_vehicle_that_cannot_hover_is_not_flyable(call_slung,
+                                                                    write_mission) -> None:
+    """Issue 17 A.5: rotors that give less than the weight have no hover to linearise about:
+    NOT FLYABLE with the thrust-to-weight, exit 1, and no modes (no eigenvalue table, no swing
+    mode), in text and JSON."""
+    # 4 k w_max^2 / ((m_q + m_l) g) with k = 1e-5, m = 1.146 kg: w_max for a ratio of 0.894
+    w_max = (0.894 * 1.146 * 9.81 / 4e-5) ** 0.5
+    text = flight_text().replace("max_speed_radps: 1500", f"max_speed_radps: {w_max:.6f}")
+    path = write_mission(text)
+    code, out, err = call_slung("check", path)
+    assert code == 1, err
+    assert "NOT FLYABLE: the rotors cannot carry the hover (thrust-to-weight 0.894)" in out
+    assert "UNSTABLE" not in out and "swing mode" not in out and "eigenvalue" not in out
+    assert "cannot lift the vehicle" in err  # the mission's own warning, still said
+    code, out, err = call_slung("check", path, "--json")
+    assert code == 1, err
+    doc = json.loads(out)
+    assert doc["flyable"] is False and doc["stable"] is False
+    assert doc["thrust_to_weight"] == pytest.approx(0.894, abs=1e-6)
+    assert doc["eigenvalues"] == [] and doc["swing_mode"] is None
+    # a vehicle that can: flyable, with its modes
+    code, out, err = call_slung("check", write_mission(flight_text(), "ok.yaml"), "--json")
+    assert code == 0 and json.loads(out)["flyable"] is True

@@ -30,18 +30,22 @@ def check(
 ) -> None:
     """Linearise the closed loop at hover about the final point: eigenvalues, swing mode, verdict.
 
-    Exit 0 when every mode is stable, 1 when any is not.
+    Exit 0 when every mode is stable, 1 when any is not, or when the rotors cannot carry the
+    hover at all (NOT FLYABLE: no modes).
     """
     m = load_mission(mission, scenario)
     from slungcli.sim import stability
 
+    ratio = stability.thrust_to_weight(m)
+    if ratio is not None and ratio < 1.0:
+        _not_flyable(m, ratio, as_json)
     report = stability.check_hover(m)
     flush_warnings()  # the mission's warnings before the result
     verdict = "STABLE" if report.stable else "UNSTABLE"
     swing = report.swing_mode
     if as_json:
         doc = {
-            "mission": m.name, "stable": report.stable,
+            "mission": m.name, "stable": report.stable, "flyable": True,
             "hover_point_m": report.hover_point_m.tolist(),
             "max_real_part_per_s": report.max_real_part,
             "eigenvalues": [[v.real, v.imag] for v in report.eigenvalues],
@@ -84,6 +88,20 @@ def check(
                       f"{report.max_real_part:+.4g} 1/s)")
     if not report.stable:
         raise typer.Exit(EXIT_FAILED)
+
+
+def _not_flyable(m, ratio: float, as_json: bool) -> None:
+    """No hover to linearise about: the rotors at full speed give less than the weight. A
+    linearisation at the clipped commands would print modes of a vehicle that falls."""
+    flush_warnings()
+    if as_json:
+        print(json.dumps({"mission": m.name, "stable": False, "flyable": False,
+                          "thrust_to_weight": ratio, "max_real_part_1ps": None,
+                          "eigenvalues": [], "swing_mode": None}, indent=2, allow_nan=False))
+    else:
+        console().print(f"verdict: [bold]NOT FLYABLE[/bold]: the rotors cannot carry the hover "
+                        f"(thrust-to-weight {ratio:.3g})")
+    raise typer.Exit(EXIT_FAILED)
 
 
 def _flight_lines(report, m) -> list[str]:

@@ -51,6 +51,16 @@ class StabilityReport:
     drag: bool = False  # the mission has drag (no linear term at hover in still air)
 
 
+def thrust_to_weight(mission: Mission) -> float | None:
+    """4 k w_max^2 / ((m_q + m_l) g): the most the rotors give over the weight they must carry at
+    hover; None without rotors (the paper's model gives whatever thrust is asked). Below 1 there
+    is no hover to linearise about: `slung check` says NOT FLYABLE instead."""
+    rotors = mission.vehicle.rotors
+    if rotors is None:
+        return None
+    return rotors.max_thrust_n / (mission.vehicle.total_mass_kg * mission.vehicle.gravity_mps2)
+
+
 def hover_point(mission: Mission) -> np.ndarray:
     ref = mission.reference
     if ref.kind == "hover":
