@@ -150,6 +150,11 @@ def test_load_mission_and_scenario_are_the_same_mission() -> None:
         slung.scenario(7)
 
 
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
 def test_with_values_is_the_file_with_those_values(tmp_path: Path) -> None:
     """The same mission as a file with the values edited (an independent route: YAML text)."""
     m = slung.scenario(3)
@@ -162,7 +167,10 @@ def test_with_values_is_the_file_with_those_values(tmp_path: Path) -> None:
     assert m2.vehicle.load_mass_kg == 0.3 and m2.controller.kp == (-1.75, -1.75, -5.0)
     assert m2.digest() == slung.load_mission(edited).digest()
     assert m.vehicle.load_mass_kg == 0.146  # the original is unchanged
-    assert m2.yaml_text == m.yaml_text  # the log stores the file as given, as `slung sim` does
+    # the log stores the mission flown (issue 17 A.2): the changed one, which loads as m2
+    assert m2.yaml_text != m.yaml_text
+    assert slung.load_mission(_write(tmp_path / "again.yaml", m2.yaml_text)).digest() == \
+        m2.digest()
     limited = m.with_values({"criteria.swing.peak_deg.max": 10})
     assert limited.criteria["swing.peak_deg"] == {"max": 10}
 

@@ -220,11 +220,19 @@ def sim(
     overrides = {"duration_s": duration, "dt_s": dt, "log_rate_hz": log_rate,
                  "integrator": integrator}
     if any(v is not None for v in overrides.values()):
-        data = m.to_dict()
-        data["sim"].update({k: v for k, v in overrides.items() if v is not None})
-        _check_overridden_ratio(overrides, data["sim"])
+        from slungcli.mission.overrides import changed_yaml
+
+        # the file as given, changed: a default derived from an overridden key follows it
+        data = m.given_data()
+        given = {k: v for k, v in overrides.items() if v is not None}
+        if not isinstance(data.get("sim"), dict):
+            data["sim"] = {}
+        data["sim"].update(given)
+        _check_overridden_ratio(overrides, {**m.to_dict()["sim"], **data["sim"]})
         try:
             m = mission_from_dict(data, m.source)
+            # the log's mission.yaml is the mission flown, not the file before the flags
+            text = changed_yaml(data, {f"sim.{k}": v for k, v in given.items()})
         except MissionError as exc:
             key = exc.key.removeprefix("sim.")
             if overrides.get(key) is not None:

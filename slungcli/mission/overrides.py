@@ -80,7 +80,28 @@ def with_values(mission: Mission, values: Mapping[str, Any]) -> Mission:
     if not isinstance(values, Mapping):
         raise MissionError(source, "", f"values must be a mapping of dotted keys to values, "
                            f"got {_type_name(values)}")
-    data = mission.to_dict()
+    data = mission.given_data()
     for key, value in values.items():
         _set_value(data, key, value, source)
-    return dataclasses.replace(mission_from_dict(data, source), yaml_text=mission.yaml_text)
+    changed = mission_from_dict(data, source)
+    if not values and mission.yaml_text:  # nothing changed: the file as it was
+        return dataclasses.replace(changed, yaml_text=mission.yaml_text)
+    return dataclasses.replace(changed, yaml_text=changed_yaml(data, values))
+
+
+def changed_yaml(data: Mapping[str, Any], values: Mapping[str, Any]) -> str:
+    """The YAML text of a changed mission (`data`, as given, the changes made): what the log's
+    mission.yaml attachment holds, so that a log says what was flown; loading it gives the
+    same mission. The original's comments cannot follow the data; a header says where it
+    came from and what changed."""
+    import yaml
+
+    changes = ", ".join(f"{k} = {_plain(v.tolist() if hasattr(v, 'tolist') else v)!r}"
+                        for k, v in values.items())
+    # no path in it: the same mission from another folder gives the same log, byte for byte
+    header = (f"# the mission file with {changes} (changed by slung; its comments are not kept)"
+              if changes else "# the mission (written by slung)")
+    header = " ".join(header.splitlines())  # a value with a newline stays one comment line
+    body = yaml.safe_dump(_plain(dict(data)), sort_keys=False, allow_unicode=True,
+                          default_flow_style=None, width=100)
+    return f"{header}\n{body}"

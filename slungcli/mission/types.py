@@ -207,14 +207,32 @@ class Mission:
     # the YAML text it was loaded from ("" when built from data): the log's mission.yaml
     # attachment, as `slung sim` stores it; not part of the resolved mission
     yaml_text: str = field(default="", compare=False, repr=False)
+    # the data as given (before any default was filled in) and the digest of the mission it
+    # gave: `with_values` edits this, so that every derived default (controller.k_rate,
+    # sim.duration_s, initial_state.load_position_m) is derived again as an edited file's is.
+    # A copy changed with dataclasses.replace no longer matches its digest and falls back to
+    # the resolved mission.
+    given: Mapping[str, Any] | None = field(default=None, compare=False, repr=False)
+    given_digest: str = field(default="", compare=False, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved mission (every default filled in), as plain JSON-able data."""
-        out = _plain(dataclasses.asdict(self))
-        out.pop("source", None)
-        out.pop("warnings", None)
-        out.pop("yaml_text", None)
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            if f.name in _NOT_RESOLVED:
+                continue
+            value = getattr(self, f.name)
+            out[f.name] = _plain(dataclasses.asdict(value) if dataclasses.is_dataclass(value)
+                                 else value)
         return out
+
+    def given_data(self) -> dict[str, Any]:
+        """The mission as its file gives it (derived defaults left out), as plain data: what
+        `with_values` edits; the resolved mission when that is not known (a mission built from
+        data, or changed with dataclasses.replace since)."""
+        if self.given is not None and self.given_digest == self.digest():
+            return _plain(self.given)
+        return self.to_dict()
 
     def with_values(self, values: Mapping[str, Any]) -> Mission:
         """A copy with `values` set, validated exactly like a mission file.
@@ -222,11 +240,12 @@ class Mission:
         `values` maps dotted keys to values: ``{"vehicle.load_mass_kg": 0.3,
         "controller.kp[2]": -4.0, "criteria.swing.peak_deg.max": 10}`` (``[i]`` indexes a
         list, from 0; under `criteria` the metric name is everything up to a final ``.max`` or
-        ``.min``). The values are set in the resolved mission (`to_dict()`, every default filled
-        in) and the result is validated, so an unknown key or a bad value raises MissionError
-        naming the key. Defaults that were derived when the file was read stay as they were
-        (e.g. `controller.k_rate` from `alpha`, `sim.duration_s` from the path): set them too
-        when they must follow. The copy keeps this mission's YAML text.
+        ``.min``). The values are set in the mission as its file gives it (`given_data()`) and
+        the result is validated exactly as the edited file would be: an unknown key or a bad
+        value raises MissionError naming the key, and every default derived from other keys
+        (`controller.k_rate` from `alpha`, `sim.duration_s` from the reference,
+        `initial_state.load_position_m` from its first point) is derived again. The copy's
+        `yaml_text` is the changed mission (loading it gives the copy).
         """
         return _with_values[0](self, values)
 
@@ -237,6 +256,8 @@ class Mission:
         """sha256 of the resolved mission: two missions fly the same iff their digests agree."""
         return hashlib.sha256(self.to_json().encode()).hexdigest()
 
+
+_NOT_RESOLVED = ("source", "warnings", "yaml_text", "given", "given_digest")
 
 # `mission.overrides.with_values`, put here by the `slungcli.mission` package when it is imported
 # (before any Mission can exist: importing this module runs the package first): the dataclass

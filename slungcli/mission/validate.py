@@ -4,6 +4,8 @@ other checks and warnings.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import difflib
 import math
 from typing import Any
@@ -200,6 +202,7 @@ class _Validator:
 
     def mission(self, data: dict[str, Any]) -> Mission:
         _check_strings(data, self.fail)
+        given = copy.deepcopy(data) if isinstance(data, dict) else None
         top = self.section(data, "", "")
         veh = self.section(top["vehicle"], "vehicle")
         veh["rotors"] = self.optional(veh["rotors"], "vehicle.rotors", Rotors)
@@ -224,11 +227,12 @@ class _Validator:
             check(draft)
         draft.duration_s()
         warnings = tuple(_one_line(w) for _text, warn in WARNINGS for w in warn(draft))
-        return Mission(
+        mission = Mission(
             name=top["name"], description=top["description"] or "", vehicle=vehicle,
             controller=controller, reference=reference, initial_state=initial,
             sim=SimSettings(**sim), criteria=criteria, cable=cable, environment=environment,
             sensors=sensors, source=self.source, warnings=warnings)
+        return dataclasses.replace(mission, given=given, given_digest=mission.digest())
 
     def environment(self, raw: Any) -> Environment | None:
         if raw is None:
