@@ -63,7 +63,7 @@ def _mission_from_log(path: Path) -> tuple[Mission, str]:
 
 # the sim options that override a mission key, with the flag the user typed
 SIM_FLAGS = {"duration_s": "--duration", "dt_s": "--dt", "log_rate_hz": "--log-rate",
-             "integrator": "--integrator"}
+             "integrator": "--integrator", "seed": "--seed"}
 
 
 def _typed(overrides: dict[str, object], *keys: str) -> str:
@@ -188,6 +188,9 @@ def sim(
         help="rk4 (fixed step, the control held over each step) or dop853 (the reference: "
         "the same held control, integrated to high accuracy between control updates).",
         show_default=False)] = None,
+    seed: Annotated[int | None, typer.Option(
+        help="Seed of every random source: turbulence, sensor noise (overrides sim.seed; "
+        "stored in the log).", show_default=False, metavar="N")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar and no summary; "
                                         "warnings still go to stderr.")] = False,
     live: Annotated[bool, typer.Option(
@@ -218,7 +221,7 @@ def sim(
     from slungcli.mission import MissionError, mission_from_dict
 
     overrides = {"duration_s": duration, "dt_s": dt, "log_rate_hz": log_rate,
-                 "integrator": integrator}
+                 "integrator": integrator, "seed": seed}
     if any(v is not None for v in overrides.values()):
         from slungcli.mission.overrides import changed_yaml
 

@@ -40,7 +40,10 @@ def tasks(spec: SweepSpec, only: set[int] | None = None) -> list[Task]:
     out = []
     for k, values in enumerate(sample_values(spec)):
         if only is None or k in only:
-            out.append(Task(k, run_seed(spec.seed, k), tuple(values.items())))
+            # a listed seed (vary: sim.seed) is the run's seed column, not a varied key too
+            seed = values.pop("sim.seed", None)
+            out.append(Task(k, run_seed(spec.seed, k) if seed is None else int(seed),
+                            tuple(values.items())))
     return out
 
 

@@ -78,7 +78,7 @@ def unit_samples(spec: SweepSpec) -> np.ndarray:
 
 def sample_values(spec: SweepSpec) -> list[dict[str, Any]]:
     """Each run's varied values {key: value}, by run index (len = spec.runs)."""
-    keys = spec.keys
+    keys = tuple(v.key for v in spec.vary)  # sim.seed too, when listed
     if spec.method == "grid":
         return [dict(zip(keys, combo, strict=True))
                 for combo in itertools.product(*(v.points for v in spec.vary))]

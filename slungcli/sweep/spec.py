@@ -5,6 +5,7 @@ mission: missions/delivery.yaml      # or scenario: 3 (a path is relative to the
 method: random                       # grid | random | latin-hypercube | sobol
 runs: 1000                           # grid: the product of the values instead
 seed: 1                              # master seed: each run's sim.seed comes from it by run index
+                                     # (or list them: vary: {sim.seed: {values: [0, 5, 19]}})
 vary:
   vehicle.load_mass_kg: {uniform: [0.1, 0.4]}
   vehicle.cable_length_m: {values: [0.5, 1.0, 1.5]}
@@ -83,7 +84,9 @@ class SweepSpec:
 
     @property
     def keys(self) -> tuple[str, ...]:
-        return tuple(v.key for v in self.vary)
+        """The varied mission keys, the table's columns after run and seed (a listed sim.seed
+        is the seed column)."""
+        return tuple(v.key for v in self.vary if v.key != "sim.seed")
 
 
 def _fail(source: str, key: str, message: str) -> MissionError:
@@ -209,7 +212,8 @@ def _vary(raw: Any, source: str, method: str) -> tuple[Vary, ...]:
             raise _fail(source, f"vary.{key}", "not a dotted mission key (allowed: section.key, "
                         "section.key[i], e.g. vehicle.load_mass_kg or controller.kp[2])")
         if key == "sim.seed":
-            raise _fail(source, where, "sim.seed is set per run from the master seed (seed:)")
+            out.append(_seeds(dist, source, where))
+            continue
         if key.startswith("criteria"):
             raise _fail(source, where, "criteria are not varied: set limits under criteria:")
         if not isinstance(dist, dict) or len(dist) != 1:
@@ -225,6 +229,22 @@ def _vary(raw: Any, source: str, method: str) -> tuple[Vary, ...]:
             raise _fail(source, f"{where}.{kind}", "a grid takes values or range (a uniform or "
                         "normal distribution has no grid points)")
     return tuple(out)
+
+
+def _seeds(dist: Any, source: str, where: str) -> Vary:
+    """`sim.seed: {values: [0, 5, 19]}`: the runs' seeds listed (a claim "holds for seeds
+    0-19" checked as such); without it each run's seed comes from the master seed."""
+    args = dist.get("values") if isinstance(dist, dict) and len(dist) == 1 else None
+    if not isinstance(args, list) or not args:
+        raise _fail(source, where, f"sim.seed takes {{values: [seed, ...]}} (integers), got "
+                    f"{dist!r}; leave it out for a seed per run from the master seed (seed:)")
+    if len(args) > MAX_VALUES:
+        raise _fail(source, where, f"{len(args)} values (allowed: at most {MAX_VALUES})")
+    for j, v in enumerate(args):
+        if not _int(v) or not 0 <= v <= SEED_MAX:
+            raise _fail(source, f"{where}.values[{j}]", f"must be an integer 0 .. 2^63-1, "
+                        f"got {v!r}")
+    return Vary("sim.seed", "values", tuple(args))
 
 
 def _distribution(key: str, kind: str, args: Any, source: str, where: str) -> Vary:
