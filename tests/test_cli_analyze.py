@@ -287,7 +287,8 @@ def test_diverged_log_fails_without_criteria_and_is_analysed_to_its_end(call_slu
     assert "diverged" in row and "FAIL" in row
     # the status and the two default limits: alpha 3 is unstable at hover (sim stores the
     # check's result), the swing growth is not defined on 0.4 s (not applied)
-    assert verdict_text(out).startswith("FAIL: 2 of 2 criteria failed, 1 skipped "
+    # and the load never reached its hover point: the reference is not completed either
+    assert verdict_text(out).startswith("FAIL: 3 of 3 criteria failed, 1 skipped "
                                         "(swing.growth_rate_1ps n/a): the run diverged")
     assert "stability.max_real_part_1ps" in table_row(out, "stability.max_real_part_1ps")
 
@@ -298,9 +299,11 @@ def test_diverged_log_fails_without_criteria_and_is_analysed_to_its_end(call_slu
     assert doc["run"]["status"] == "diverged"
     assert [c["name"] for c in doc["criteria"]] == ["run.status",
                                                      "stability.max_real_part_1ps",
-                                                     "swing.growth_rate_1ps"]
+                                                     "swing.growth_rate_1ps",
+                                                     "reference.completed"]
     assert [c["name"] for c in doc["criteria"] if c["result"] == "fail"] == [
-        "run.status", "stability.max_real_part_1ps"]  # alpha 3: unstable at hover (ERRATA)
+        "run.status", "stability.max_real_part_1ps",  # alpha 3: unstable at hover (ERRATA)
+        "reference.completed"]
     # every sample up to the last one counts
     m = doc["metrics"]
     t = record.time_s
@@ -520,7 +523,8 @@ def test_json_file_has_the_stable_names_verdict_and_run(call_slung, logs: Logs,
     assert doc["limits"]["swing.settling_time_s"]["max"] == 4.0
     assert {c["name"] for c in doc["criteria"]} == {"run.status", "swing.settling_time_s",
                                                     "stability.max_real_part_1ps",
-                                                    "swing.growth_rate_1ps"}
+                                                    "swing.growth_rate_1ps",
+                                                    "reference.completed"}
 
     # the values are those of this log's signals (recomputed here from the raw fields)
     record = read(logs.s1)
@@ -582,8 +586,9 @@ def test_junit_has_one_testcase_per_criterion(call_slung, logs: Logs, tmp_path: 
     cases = {case.get("name"): case for case in root.iter("testcase")}
     # run status, the two default limits, the mission's criterion, and the two options
     assert set(cases) == {"run.status", "stability.max_real_part_1ps", "swing.growth_rate_1ps",
-                          "swing.settling_time_s", "swing.peak_deg", "tension.min_n"}
-    assert len(list(root.iter("testcase"))) == 6
+                          "swing.settling_time_s", "swing.peak_deg", "tension.min_n",
+                          "reference.completed"}
+    assert len(list(root.iter("testcase"))) == 7
     failed = {name for name, case in cases.items() if case.find("failure") is not None}
     assert failed == {"swing.peak_deg"}
     failure = cases["swing.peak_deg"].find("failure")
@@ -591,7 +596,7 @@ def test_junit_has_one_testcase_per_criterion(call_slung, logs: Logs, tmp_path: 
     # one shape for one run and for a comparison: <testsuites> with the totals, a suite per run
     assert root.tag == "testsuites" and len(root.findall("testsuite")) == 1
     assert root.find("testsuite").get("failures") == "1" and root.get("failures") == "1"
-    assert root.find("testsuite").get("tests") == "6" and root.get("tests") == "6"
+    assert root.find("testsuite").get("tests") == "7" and root.get("tests") == "7"
     assert root.find("testsuite").get("name") == "slung analyze scenario-1"
 
 
@@ -654,18 +659,19 @@ def test_mission_criteria_are_applied(call_slung, logs: Logs) -> None:
 
 def test_file_overrides_mission_and_options_override_file(call_slung, logs: Logs,
                                                           tmp_path: Path) -> None:
-    _, doc, _ = analyze_json(call_slung, logs.s3)
+    # the whole run (a run cut short fails reference.completed whatever its limits)
+    _, doc, _ = analyze_json(call_slung, logs.s3_full)
     value = doc["metrics"]["tracking.final_m"]
-    assert value > 0.0  # on the path at 30 s: a small, non-zero error
-    strict, loose = value / 2.0, value * 2.0
+    assert 0.0 <= value < 1e-6  # hovering at the final point (to the last bit, here)
+    strict, loose = value - 1e-3, value + 1e-3
 
     tight = _criteria_file(tmp_path, "tight.yaml", f"tracking.final_m: {{max: {strict!r}}}\n")
-    code, doc, _ = analyze_json(call_slung, logs.s3, "--criteria", tight)
+    code, doc, _ = analyze_json(call_slung, logs.s3_full, "--criteria", tight)
     assert code == 1  # the file's max replaced the mission's 0.01
     assert doc["limits"]["tracking.final_m"]["max"] == strict
     assert doc["limits"]["tracking.final_m"]["max_source"] == str(tight)
 
-    code, doc, _ = analyze_json(call_slung, logs.s3, "--criteria", tight,
+    code, doc, _ = analyze_json(call_slung, logs.s3_full, "--criteria", tight,
                                 "--max", f"tracking.final_m={loose!r}")
     assert code == 0  # the option's max replaced the file's
     assert doc["limits"]["tracking.final_m"]["max"] == loose
@@ -675,7 +681,7 @@ def test_file_overrides_mission_and_options_override_file(call_slung, logs: Logs
     floor = _criteria_file(tmp_path, "floor.yaml",
                            "criteria:\n  tracking.final_m: {min: 0.0}\n"
                            "  tension.min_n: {min: 0.0}\n")
-    code, doc, _ = analyze_json(call_slung, logs.s3, "--criteria", floor,
+    code, doc, _ = analyze_json(call_slung, logs.s3_full, "--criteria", floor,
                                 "--max", "swing.peak_deg=90")
     limit = doc["limits"]["tracking.final_m"]
     assert limit["min"] == 0.0 and limit["min_source"] == str(floor)
@@ -750,9 +756,12 @@ def test_compare_two_runs(call_slung, logs: Logs, tmp_path: Path) -> None:
 
 def test_compare_json_to_stdout(call_slung, logs: Logs) -> None:
     code, out, err = call_slung("analyze", logs.s3, logs.s3_full, "--json", "-")
-    assert code == 0, err
+    assert code == 1, err  # s3 stops at 30 s of its 180 s path (issue 17 A.1)
     doc = strict_json(out)
-    assert doc["labels"] == ["s3", "s3full"] and doc["passed"] is True
+    assert doc["labels"] == ["s3", "s3full"] and doc["passed"] is False
+    assert [r["passed"] for r in doc["runs"]] == [False, True]
+    assert [c["name"] for c in doc["runs"][0]["criteria"] if c["result"] == "fail"] == [
+        "reference.completed", "tracking.final_m"]
     assert [d["key"] for d in doc["mission_differences"]] == ["sim.duration_s"]
     assert "slung analyze: comparison" in err
 
@@ -927,7 +936,8 @@ def test_an_unstable_closed_loop_fails_analyze_through_the_real_commands(run_slu
         relax += ["--max", "stability.max_real_part_1ps=0.05"]
     code, out, err = run_slung("analyze", log, *relax)
     assert code == 0, out + err
-    assert verdict_text(out).startswith("PASS: all 3 criteria met")
+    # run.status, the two relaxed limits and the default reference.completed
+    assert verdict_text(out).startswith("PASS: all 4 criteria met")
 
 
 def test_a_stable_run_passes_the_default_limits(call_slung, logs: Logs) -> None:

@@ -217,17 +217,18 @@ def test_a_missing_or_unknown_status_fails(status, words):
 # ---------------------------------------------------------------------------------------------
 # Default limits: unstable at hover or a growing swing fails unless the criteria say otherwise
 
-STABLE = {"stability.max_real_part_1ps": -0.087, "swing.growth_rate_1ps": -0.3}
+STABLE = {"stability.max_real_part_1ps": -0.087, "swing.growth_rate_1ps": -0.3,
+          "reference.completed": True}
 
 
 def test_defaults_pass_a_stable_decaying_run_and_appear_in_the_verdict():
     v = evaluate(STABLE, {}, META)
     assert v.passed
     assert [r.name for r in v.results] == [STATUS_CRITERION, "stability.max_real_part_1ps",
-                                           "swing.growth_rate_1ps"]
+                                           "swing.growth_rate_1ps", "reference.completed"]
     assert all(r.source == "default" for r in v.results[1:])
-    assert verdict_line(v) == ("PASS: run status ok, stable at hover, swing not growing; no "
-                               "limits set")
+    assert verdict_line(v) == ("PASS: run status ok, stable at hover, swing not growing, "
+                               "reference completed; no limits set")
     # the limits: check's margin (stability.STABLE_MARGIN) and zero growth
     from slungcli.sim.stability import STABLE_MARGIN
 
@@ -240,6 +241,7 @@ def test_defaults_pass_a_stable_decaying_run_and_appear_in_the_verdict():
     ("stability.max_real_part_1ps", 0.0215, "unstable at hover fails"),
     ("stability.max_real_part_1ps", -1e-8, "unstable at hover fails"),  # check: not stable
     ("swing.growth_rate_1ps", 0.0059, "the swing grows fails"),
+    ("reference.completed", False, "the run ends before its reference does fails"),
 ])
 def test_unstable_or_growing_fails_without_criteria(metric, value, words):
     v = evaluate({**STABLE, metric: value}, {}, META)
@@ -247,7 +249,7 @@ def test_unstable_or_growing_fails_without_criteria(metric, value, words):
     [failure] = v.failures
     assert failure.name == metric and words in failure.message
     assert f"a limit on {metric} in the criteria replaces this one" in failure.message
-    assert verdict_line(v).startswith(f"FAIL: 1 of 3 criteria failed: {metric} = ")
+    assert verdict_line(v).startswith(f"FAIL: 1 of 4 criteria failed: {metric} = ")
 
 
 def test_a_limit_of_its_own_replaces_the_default_whole():
@@ -287,7 +289,8 @@ def test_defaults_are_not_applied_to_undefined_metrics():
 def test_a_default_not_applied_is_skipped_not_met():
     """Issue 17 A.4: `swing.growth_rate_1ps n/a (default: n/a)` is SKIP in the table, not counted
     among the criteria met, `<skipped/>` in JUnit and `skipped` in JSON."""
-    metrics = {**METRICS_OK, "stability.max_real_part_1ps": -0.5, "swing.growth_rate_1ps": None}
+    metrics = {**METRICS_OK, "stability.max_real_part_1ps": -0.5, "swing.growth_rate_1ps": None,
+               "reference.completed": True}
     c = parse_criteria({"tracking.final_m": {"max": 0.01}})
     v = evaluate(metrics, c, META)
     assert v.passed and not v.failures
@@ -295,7 +298,7 @@ def test_a_default_not_applied_is_skipped_not_met():
     assert growth.skipped and not growth.passed and growth.outcome == "skipped"
     assert [r.name for r in v.skipped] == ["swing.growth_rate_1ps"]
     line = verdict_line(v)
-    assert line.startswith("PASS: all 3 criteria met, 1 skipped"), line
+    assert line.startswith("PASS: all 4 criteria met, 1 skipped"), line
     assert "swing.growth_rate_1ps n/a" in line
     row = next(x for x in render(render_report(metrics, v, META)).splitlines()
                if "swing.growth_rate_1ps" in x)
@@ -313,7 +316,7 @@ def test_a_default_not_applied_is_skipped_not_met():
     # a skipped default does not rescue a failing run, nor hide among its failures
     bad = evaluate({**metrics, "tracking.final_m": 0.5}, c, META)
     assert not bad.passed and [r.name for r in bad.failures] == ["tracking.final_m"]
-    assert verdict_line(bad).startswith("FAIL: 1 of 3 criteria failed, 1 skipped")
+    assert verdict_line(bad).startswith("FAIL: 1 of 4 criteria failed, 1 skipped")
 
 
 def test_a_none_metric_fails_with_the_reason_computed_for_the_run():

@@ -28,12 +28,13 @@ Verdict: a criterion fails when its metric is outside the limits or is not defin
   `crashed` fail, and so does a log whose status is missing or unknown (nothing says the run
   completed).
 - The default limits `DEFAULT_LIMITS`: `stability.max_real_part_1ps <= -1e-7` (the hover
-  equilibrium is stable, with the margin `slung check` uses) and `swing.growth_rate_1ps <= 0`
-  (the swing envelope does not grow over the end of the run). A default is checked only when
-  its metric is defined (an old log without the stability result, or a swing without peaks,
-  passes it) and only when the criteria give no limit on that metric: any limit on
-  `stability.max_real_part_1ps` or `swing.growth_rate_1ps` (mission, --criteria or
-  --max/--min) replaces the default whole. That is how a mission relaxes it, e.g.
+  equilibrium is stable, with the margin `slung check` uses), `swing.growth_rate_1ps <= 0`
+  (the swing envelope does not grow over the end of the run) and `reference.completed` true
+  (the run did not end before its reference did: the path's end or the last waypoint).
+  A default is checked only when its metric is defined (an old log without the stability
+  result, or a swing without peaks, skips it) and only when the criteria give no limit on
+  that metric: any limit on one of these metrics (mission, --criteria or --max/--min)
+  replaces the default whole. That is how a mission relaxes it, e.g.
   `swing.growth_rate_1ps: {max: 0.05}` for a run that ends while the swing is still driven.
 """
 
@@ -45,7 +46,13 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-from slungcli.analysis.metrics import METRICS, format_value, metric_info, metric_names
+from slungcli.analysis.metrics import (
+    BOOLEAN_METRICS,
+    METRICS,
+    format_value,
+    metric_info,
+    metric_names,
+)
 
 MetricValue = float | int | None
 STATUS_CRITERION = "run.status"
@@ -79,6 +86,10 @@ class Limit:
     def describe(self, unit: str = "") -> str:
         """'<= 0.01 m', '>= 1', '0.5 .. 2 s'."""
         u = f" {unit}" if unit else ""
+        if self.metric in BOOLEAN_METRICS:
+            lo = self.min if self.min is not None else 0.0
+            hi = self.max if self.max is not None else 1.0
+            return "true" if lo >= 1 else "false" if hi < 1 else "true or false"
         if self.min is not None and self.max is not None:
             return f"{format_value(self.min)} .. {format_value(self.max)}{u}"
         if self.max is not None:
@@ -95,6 +106,9 @@ DEFAULT_LIMITS: tuple[tuple[Limit, str], ...] = (
     (Limit("stability.max_real_part_1ps", max=-STABLE_MARGIN_1PS, max_source=DEFAULT_SOURCE),
      "unstable at hover"),
     (Limit("swing.growth_rate_1ps", max=0.0, max_source=DEFAULT_SOURCE), "the swing grows"),
+    # a run that ends before its reference does is not judged on a goal it never flew to
+    (Limit("reference.completed", min=1.0, min_source=DEFAULT_SOURCE),
+     "the run ends before its reference does"),
 )
 
 

@@ -154,8 +154,14 @@ METRICS: tuple[MetricInfo, ...] = (
     _m("tracking.rms_m", "m", "Tracking", "time-weighted RMS of the load position error norm",
        _NO_SAMPLES),
     _m("tracking.max_m", "m", "Tracking", "largest load position error norm", _NO_SAMPLES),
-    _m("tracking.final_m", "m", "Tracking", "load position error norm at the end of the run",
+    _m("reference.completed", "", "Tracking",
+       "true when the reference reached its end (the hover after the path or the last "
+       "waypoint) and the load came near the final point (within the mission's "
+       "tracking.final_m limit, else the arrival tolerance)",
        _NO_SAMPLES),
+    _m("tracking.final_m", "m", "Tracking",
+       "distance from the load to the mission's final point (hover position, last waypoint, "
+       "path final_m) at the end of the run", _NO_SAMPLES),
     _m("tracking.settling_time_s", "s", "Tracking",
        "first time after which the load position error stays below the tolerance",
        "the error is still above the tolerance at the end of the run"),
@@ -185,6 +191,8 @@ WAYPOINT_METRIC_PATTERNS = ("tracking.waypoint_<k>_arrival_s", "tracking.waypoin
 _PHASE_WAYPOINT = re.compile(r"^waypoint\s+([1-9][0-9]*)$", re.IGNORECASE)
 
 _BY_NAME = {m.name: m for m in METRICS}
+# metrics whose value is true / false (a limit min 1 reads "true")
+BOOLEAN_METRICS = frozenset({"reference.completed"})
 
 
 def metric_info(name: str) -> MetricInfo | None:
@@ -203,7 +211,8 @@ def metric_info(name: str) -> MetricInfo | None:
                           f"waypoint {k} was never reached (or the mission has fewer waypoints)")
     return MetricInfo(name, "m", "Tracking",
                       f"largest distance past waypoint {k} along the approach direction",
-                      f"the mission has no waypoint {k}")
+                      f"waypoint {k} was never reached, or the load started on it (or the "
+                      f"mission has fewer waypoints)")
 
 
 def metric_names() -> tuple[str, ...]:

@@ -31,6 +31,14 @@ class AnalysisParams:
     # Waypoint arrival when neither the phases nor the events say it (last waypoint).
     arrival_tolerance_m: float = 0.1
     arrival_speed_mps: float = 0.1
+    # the mission's final point (hover: its position; waypoints: the last; path: final_m):
+    # tracking.final_m and reference.completed are measured against it (None: a log without
+    # the mission; the reference's last sample stands in)
+    final_point_m: tuple[float, float, float] | None = None
+    # how close the load must come to it for reference.completed: the mission's own limit on
+    # tracking.final_m when it sets one (a windy delivery is met at 1.5 m), else the arrival
+    # tolerance
+    final_tolerance_m: float | None = None
 
 
 def _get(data: Any, path: str) -> Any:
@@ -74,5 +82,29 @@ def params_from_mission(mission_json: str | Mapping[str, Any], **overrides: Any)
         value = _number(_get(data, path))
         if value is not None:
             values[name] = value
+    point = final_point(data)
+    if point is not None:
+        values["final_point_m"] = point
+    criteria = _get(data, "criteria")
+    bounds = criteria.get("tracking.final_m") if isinstance(criteria, Mapping) else None
+    limit = _number(bounds.get("max")) if isinstance(bounds, Mapping) else None
+    if limit is not None:
+        values["final_tolerance_m"] = limit
     values.update(overrides)
     return AnalysisParams(**values)
+
+
+def final_point(data: Mapping[str, Any]) -> tuple[float, float, float] | None:
+    """The resolved mission's final point (hover position, last waypoint, path final_m), or
+    None when the data do not give one."""
+    ref = _get(data, "reference")
+    if not isinstance(ref, Mapping):
+        return None
+    kind = ref.get("kind")
+    raw = (ref.get("position_m") if kind == "hover" else
+           ref.get("waypoints_m")[-1] if kind == "waypoints" and ref.get("waypoints_m") else
+           ref.get("final_m") if kind == "path" else None)
+    if not isinstance(raw, list | tuple) or len(raw) != 3:
+        return None
+    xs = [_number(v) for v in raw]
+    return None if any(v is None for v in xs) else (xs[0], xs[1], xs[2])

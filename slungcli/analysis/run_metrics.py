@@ -31,16 +31,22 @@ from slungcli.analysis.swing import (
     swing_peak_deg,
     swing_settling_time_s,
 )
-from slungcli.analysis.tracking import path_tracking_m, position_error_norm_m, waypoint_results
+from slungcli.analysis.tracking import (
+    final_error_m,
+    path_tracking_m,
+    position_error_norm_m,
+    reference_completed,
+    waypoint_results,
+)
 from slungcli.log.record import RunRecord
 
 # ---------------------------------------------------------------------------------------------
 # Everything
 
 
-def _clean(value: Any) -> float | int | None:
-    if value is None:
-        return None
+def _clean(value: Any) -> float | int | bool | None:
+    if value is None or isinstance(value, bool):
+        return value
     if isinstance(value, int | np.integer) and not isinstance(value, bool):
         return int(value)
     value = float(value)
@@ -172,7 +178,11 @@ def analyze_record(record: RunRecord, params: AnalysisParams | None = None) -> R
     if n:
         out["tracking.rms_m"] = time_rms(t, e)
         out["tracking.max_m"] = float(np.max(e))
-        out["tracking.final_m"] = float(e[-1])
+        out["tracking.final_m"] = final_error_m(record, p.final_point_m, e)
+        completed, why = reference_completed(record, p)
+        out["reference.completed"] = completed
+        if why:
+            reasons["reference.completed"] = why
     out["tracking.settling_time_s"] = settling_time_s(t, e, p.tracking_tolerance_m)
     if n and out["tracking.settling_time_s"] is None:
         reasons["tracking.settling_time_s"] = (

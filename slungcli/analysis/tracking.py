@@ -83,7 +83,8 @@ def waypoint_results(record: RunRecord, params: AnalysisParams | None = None
     is within the arrival tolerance and slower than the arrival speed; None if none of these.
     Overshoot: with u the unit vector from the load's position when the phase begins to the
     waypoint, the largest (p_load - waypoint) . u during the phase after it first becomes >= 0;
-    0 if the load never gets there along u."""
+    0 if the load never gets there along u; None (with the arrival) for a waypoint never
+    reached."""
     params = params or AnalysisParams()
     spans = phase_spans(record)
     out: list[WaypointResult] = []
@@ -115,7 +116,9 @@ def waypoint_results(record: RunRecord, params: AnalysisParams | None = None
         approach = w - p[0]
         length = float(np.linalg.norm(approach))
         overshoot: float | None
-        if length < 1e-9:
+        if arrival is None:
+            overshoot = None  # never reached: nothing to overshoot (n/a, never 0)
+        elif length < 1e-9:
             overshoot = None  # no approach direction: the load started on the waypoint
         else:
             s = (p - w) @ (approach / length)
@@ -154,3 +157,43 @@ def path_tracking_m(record: RunRecord, error_m: np.ndarray | None = None
     end = spans[-1].stop
     after = float(np.max(e[end:])) if end < record.n_samples else None
     return rms, after
+
+
+def final_error_m(record: RunRecord, final_point_m: tuple[float, float, float] | None,
+                  error_m: np.ndarray | None = None) -> float | None:
+    """|load - the mission's final point| at the last sample, m: the goal, not a reference
+    that stopped short of it (a run cut short is far from it). Without the final point (a log
+    without its mission), the error against the reference's last sample."""
+    if record.n_samples == 0:
+        return None
+    if final_point_m is None:
+        e = position_error_norm_m(record) if error_m is None else error_m
+        return float(e[-1])
+    return float(np.linalg.norm(record.load_position_m[-1] - np.asarray(final_point_m)))
+
+
+def reference_completed(record: RunRecord, params: AnalysisParams
+                        ) -> tuple[bool | None, str]:
+    """(True when the reference reached its end, the final phase (the hover after a path or
+    the last waypoint), and the load came within the final-point tolerance of the final point
+    in it: the mission's tracking.final_m max when it sets one, else the arrival tolerance;
+    the reason when False). None: no samples."""
+    n = record.n_samples
+    if n == 0:
+        return None, ""
+    last = len(record.phase_names) - 1
+    idx = np.asarray(record.phase_index).astype(np.int64)
+    final = np.flatnonzero(idx == last)
+    if final.size == 0 or last < 0:
+        name = record.phase_names[int(idx[-1])] if 0 <= idx[-1] <= last else "?"
+        return False, (f"the run ends at t = {float(record.time_s[-1]):.4g} s in phase "
+                       f"'{name}', before its reference reached its end")
+    point = (np.asarray(params.final_point_m) if params.final_point_m is not None
+             else np.asarray(record.reference_position_m[-1]))
+    dist = np.linalg.norm(record.load_position_m[final] - point, axis=1)
+    tolerance = (params.final_tolerance_m if params.final_tolerance_m is not None
+                 else params.arrival_tolerance_m)
+    if float(dist.min()) > tolerance:
+        return False, (f"the load never came within {tolerance:g} m of the final point "
+                       f"(closest {float(dist.min()):.4g} m)")
+    return True, ""

@@ -103,6 +103,14 @@ def _check(name: str, value: MetricValue, limit: Limit, present: bool, reason: s
         return replace(base, message=f"{name} is not defined for this run ({why}); a limit "
                        f"({limit.describe(unit)}) on it fails")
     shown = f"{name} = {format_value(value)}{u}"
+    if isinstance(value, bool):  # a yes / no metric: a min of 1 means "must be true"
+        ok = (limit.min is None or value >= limit.min) and (limit.max is None
+                                                             or value <= limit.max)
+        want = "true" if limit.min is not None and limit.min >= 1 else "false"
+        if not ok:
+            why = f": {reason}" if reason else ""
+            return replace(base, message=f"{shown}, must be {want}{why} ({sources})")
+        return replace(base, passed=True, message=f"{shown} ({want} required)")
     if limit.max is not None and value > limit.max:
         return replace(base, message=f"{shown} > max {format_value(limit.max)}{u} ({sources})")
     if limit.min is not None and value < limit.min:
@@ -120,7 +128,7 @@ def _default_result(limit: Limit, what: str, value: MetricValue, reason: str | N
         return CriterionResult(name, False, f"{name} is not defined for this run ({why}); the "
                                "default limit is not applied (skipped)", None, limit.min,
                                limit.max, unit, DEFAULT_SOURCE, skipped=True)
-    result = _check(name, value, limit, True)
+    result = _check(name, value, limit, True, reason)
     if not result.passed:
         result = replace(result, message=f"{result.message[:-len('(default)')]}(default: "
                          f"{what} fails; a limit on {name} in the criteria replaces this one)")
@@ -159,7 +167,8 @@ def verdict_line(verdict: Verdict) -> str:
     if verdict.passed:
         if all(r.name == STATUS_CRITERION or r.source == DEFAULT_SOURCE for r in verdict.results):
             said = {"stability.max_real_part_1ps": "stable at hover",
-                    "swing.growth_rate_1ps": "swing not growing"}
+                    "swing.growth_rate_1ps": "swing not growing",
+                    "reference.completed": "reference completed"}
             parts = ["run status ok"] + [
                 said.get(r.name, r.name) if r.value is not None else f"{r.name} n/a"
                 for r in verdict.results if r.source == DEFAULT_SOURCE]

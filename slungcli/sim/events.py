@@ -70,6 +70,7 @@ class _EventMessages:
         cable = getattr(setup.mission, "cable", None)
         self.hybrid = getattr(cable, "model", "taut") == "hybrid"
         self.snap_impulse = 0.0
+        self.unfinished = ""  # set by end(): the run stopped before its last waypoint
 
     def kernel(self, rows: np.ndarray) -> list[Event]:
         out = []
@@ -129,13 +130,29 @@ class _EventMessages:
             out.append(Event(simulated, "warning", f"{what} from t = {start:.3f} s to the end "
                              f"of the run ({simulated - start:.3f} s){why}", f"{name}_end"))
         self.open_at = {}
+        self.unfinished = self._unfinished(outcome, simulated)
+        if self.unfinished:
+            out.append(Event(simulated, "warning", self.unfinished, "reference"))
         if outcome.status_code != ST_RUNNING:
             name = "crash" if outcome.status_code in CRASH_BODIES else "divergence"
             out.append(Event(simulated, "error", _divergence(outcome, self.setup.dt), name))
         return out
 
+    def _unfinished(self, outcome: _Outcome, simulated: float) -> str:
+        """A waypoint run that ends (status ok) before the load reached its last waypoint: the
+        reference never got to its end. (A path cut short is said before the run.)"""
+        names = self.setup.phase_names
+        waypoints = len(names) - 1 if names and names[-1] == "hover" else 0
+        if (outcome.status_code != ST_RUNNING or self.setup.traj is not None or not waypoints
+                or len(self.arrivals) >= waypoints):
+            return ""
+        k = len(self.arrivals) + 1
+        # worded so that no reader takes it for an arrival ("reached waypoint k")
+        return (f"the run ends at t = {simulated:.2f} s (sim.duration_s) with waypoint {k} of "
+                f"{waypoints} not yet arrived at: reference.completed is false")
+
     def warnings(self) -> list[str]:
-        out = []
+        out = [self.unfinished] if self.unfinished else []
         for start_code, spans in self.spans.items():
             if spans and not (start_code == EV_SLACK_START and self.hybrid):
                 _, _, what, why = self._interval(start_code)

@@ -170,6 +170,14 @@ class _Setup:
             self.events.append(Event(0.0, "warning", msg, "initial_state"))
         (self.mode, self.table, self.phase_names, self.path_pts, self.marks,
          self.traj) = _reference_setup(mission)
+        if self.traj is not None and self.traj.duration_s > sim.duration_s:
+            # a verdict on a path cut short would measure the error against a reference that
+            # stopped, not against the goal: said before flying, and stored in the log
+            msg = (f"sim.duration_s = {sim.duration_s:g} s ends before the path does "
+                   f"({self.traj.duration_s:.2f} s): the load does not reach reference.final_m, "
+                   f"and reference.completed will be false")
+            self.warnings.append(msg)
+            self.events.append(Event(0.0, "warning", msg, "reference"))
         self.tolerances = np.zeros(3)
         if isinstance(mission.reference, WaypointsReference):
             self.tolerances[T_ARRIVAL] = mission.reference.arrival_tolerance_m
