@@ -15,6 +15,7 @@ from slungcli.cli.common import (
     console,
     flush_warnings,
     load_mission,
+    warn_first_command,
 )
 from slungcli.cli.textsafe import safe_markup
 
@@ -40,6 +41,9 @@ def check(
     if ratio is not None and ratio < 1.0:
         _not_flyable(m, ratio, as_json)
     report = stability.check_hover(m)
+    # stable about the final point says nothing of the step to it: a first command the
+    # vehicle cannot give is said too
+    warn_first_command(m)
     flush_warnings()  # the mission's warnings before the result
     verdict = "STABLE" if report.stable else "UNSTABLE"
     swing = report.swing_mode

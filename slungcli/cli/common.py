@@ -66,6 +66,16 @@ def warn_mission(mission: Mission) -> None:
             _pending_warnings.append(warning)
 
 
+def warn_first_command(mission: Mission) -> None:
+    """Queue the warning of a first command the vehicle cannot give (sim.first_command), with
+    the mission's own: plan, check and sim say it before flying."""
+    from slungcli.sim.first_command import first_command_warning
+
+    warning = first_command_warning(mission)
+    if warning is not None and warning not in _pending_warnings:
+        _pending_warnings.append(warning)
+
+
 def flush_warnings() -> int:
     """Print the queued mission warnings, one `warning:` line each; how many there were."""
     n = len(_pending_warnings)

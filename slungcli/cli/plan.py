@@ -21,6 +21,7 @@ from slungcli.cli.common import (
     flush_warnings,
     load_mission,
     stderr,
+    warn_first_command,
     write_atomic,
 )
 
@@ -82,6 +83,7 @@ def plan(
     from slungcli.planning.summary import plan_mission
 
     summary = plan_mission(m)
+    warn_first_command(m)
     # render everything first, so a failure leaves no file and prints no half result
     files = []
     if output is not None:

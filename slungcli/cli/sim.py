@@ -23,6 +23,7 @@ from slungcli.cli.common import (
     interrupted,
     load_mission,
     stderr,
+    warn_first_command,
     warn_mission,
 )
 from slungcli.cli.textsafe import safe_markup, safe_stem
@@ -255,6 +256,7 @@ def sim(
     # Every input checked: say what the mission warns of now, the rest after the run. What
     # is printed is `slung.Run.warnings` (api.runs.warnings_of: the mission's own, then the
     # run's), in that order; the mission's warnings, queued as it was loaded, are among them.
+    warn_first_command(m)
     early = list(_pending_warnings)
     flush_warnings()
     folder = out.parent if str(out.parent) else Path(".")

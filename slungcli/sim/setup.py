@@ -178,6 +178,12 @@ class _Setup:
                    f"and reference.completed will be false")
             self.warnings.append(msg)
             self.events.append(Event(0.0, "warning", msg, "reference"))
+        from slungcli.sim.first_command import first_command_warning
+
+        msg = first_command_warning(mission)
+        if msg is not None:  # a step the loop cannot fly: said before it diverges
+            self.warnings.append(msg)
+            self.events.append(Event(0.0, "warning", msg, "command"))
         self.tolerances = np.zeros(3)
         if isinstance(mission.reference, WaypointsReference):
             self.tolerances[T_ARRIVAL] = mission.reference.arrival_tolerance_m
