@@ -38,7 +38,7 @@ def test_the_first_thrust_is_the_reactive_law_at_the_start(mission_dict, write_m
 
 @pytest.mark.parametrize("command", ["plan", "check"])
 def test_plan_and_check_warn(call_slung, write_mission, mission_dict, command) -> None:
-    code, out, err = call_slung(command, write_mission(_hover_30m(mission_dict)))
+    code, _out, err = call_slung(command, write_mission(_hover_30m(mission_dict)))
     assert code == 0, err  # stable at hover: the linear check cannot see the step
     [line] = [x for x in err.splitlines() if "first command" in x]
     assert line.startswith("warning: the first command asks 148.8 N of thrust")
