@@ -311,11 +311,12 @@ def test_rotor_thrust_never_exceeds_four_k_w_max_squared():
     rec = result.record
     assert result.status == "ok"
     limit_n = 4.0 * ROTORS["thrust_coefficient"] * w_max**2
-    # per logged sample, and over every step between samples (the per-step extremes)
+    # per logged sample; over every step between samples the rotor speeds' per-step maxima
+    # (below) bound it: k w^2 per rotor (issue 17 A.3: thrust_max_n is the command's extreme)
     assert rec.rotor_thrust_n.max() <= limit_n * (1 + 1e-15)
-    assert rec.thrust_max_n.max() <= limit_n * (1 + 1e-15)
-    assert rec.thrust_max_n.max() > 0.999 * limit_n  # the limit is reached, not just respected
+    assert rec.rotor_thrust_n.max() > 0.999 * limit_n  # the limit is reached, not just respected
     assert rec.thrust_n.max() > 2.0 * limit_n  # the controller asks far more
+    assert rec.thrust_max_n.max() >= rec.thrust_n.max()  # and its extreme is of the command
     assert rec.motor_speed_radps.max() <= w_max
     assert rec.motor_speed_max_radps.max() <= w_max
     assert rec.motor_speed_command_radps.max() <= w_max

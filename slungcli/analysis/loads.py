@@ -26,8 +26,48 @@ def hover_thrust_n(quad_mass_kg: float, load_mass_kg: float, gravity_mps2: float
     return (quad_mass_kg + load_mass_kg) * gravity_mps2
 
 
+def has_rotors(record: RunRecord) -> bool:
+    """The run carries the rotors' output (/motors): the plant's thrust and torque are theirs,
+    not the command."""
+    return record.n_samples > 0 and record.rotor_thrust_n.shape[0] == record.n_samples
+
+
+def applied_thrust_n(record: RunRecord) -> np.ndarray:
+    """The thrust the plant gets at each sample: the rotors' output, else the command."""
+    return record.rotor_thrust_n if has_rotors(record) else record.thrust_n
+
+
+def applied_thrust_range_n(record: RunRecord) -> tuple[float, float] | None:
+    """(smallest, largest) thrust the plant gets: with rotors their output at the logged
+    samples (the motor lag smooths it over a sample), else the command at every integration
+    step (the paper's model applies it as asked)."""
+    if record.n_samples == 0:
+        return None
+    if has_rotors(record):
+        return float(np.min(record.rotor_thrust_n)), float(np.max(record.rotor_thrust_n))
+    return (float(np.min(record.extreme("thrust_min_n"))),
+            float(np.max(record.extreme("thrust_max_n"))))
+
+
+def command_thrust_max_n(record: RunRecord) -> float | None:
+    """Largest commanded thrust |f^n| (/control.thrust_n) over every integration step, N."""
+    if record.n_samples == 0:
+        return None
+    return float(np.max(record.extreme("thrust_max_n")))
+
+
 def torque_peak_nm(record: RunRecord) -> float | None:
-    """Largest norm of the torque over every integration step, N m."""
+    """Largest norm of the torque the plant gets, N m: with rotors their output at the logged
+    samples, else the command at every integration step."""
+    if record.n_samples == 0:
+        return None
+    if has_rotors(record):
+        return float(np.max(np.linalg.norm(record.rotor_torque_nm, axis=1)))
+    return float(np.max(record.extreme("torque_max_nm")))
+
+
+def command_torque_peak_nm(record: RunRecord) -> float | None:
+    """Largest norm of the commanded torque (/control.torque) over every integration step."""
     if record.n_samples == 0:
         return None
     return float(np.max(record.extreme("torque_max_nm")))

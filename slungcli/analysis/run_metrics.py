@@ -13,6 +13,9 @@ import numpy as np
 
 from slungcli.analysis.flight import flight_metrics
 from slungcli.analysis.loads import (
+    applied_thrust_range_n,
+    command_thrust_max_n,
+    command_torque_peak_nm,
     hover_thrust_n,
     inverted_time_s,
     static_tension_n,
@@ -155,9 +158,12 @@ def analyze_record(record: RunRecord, params: AnalysisParams | None = None) -> R
         out["tension.max_n"] = float(np.max(record.extreme("tension_max_n")))
         out["tension.mean_n"] = time_mean(t, tension)
         out["tension.slack_time_s"], out["tension.slack_count"] = tension_slack(record)
-        out["thrust.min_n"] = float(np.min(record.extreme("thrust_min_n")))
-        out["thrust.max_n"] = float(np.max(record.extreme("thrust_max_n")))
+        # the thrust and torque the vehicle gets (the rotors' output when it has them), and
+        # the command (the /control fields and their per-step extremes): one quantity each
+        out["thrust.min_n"], out["thrust.max_n"] = applied_thrust_range_n(record)
+        out["thrust.command_max_n"] = command_thrust_max_n(record)
         out["torque.peak_nm"] = torque_peak_nm(record)
+        out["torque.command_peak_nm"] = command_torque_peak_nm(record)
         out["attitude.max_tilt_deg"] = float(np.max(record.extreme("tilt_max_deg")))
         out["attitude.inverted_time_s"] = inverted_time_s(record)
         out["speed.load_max_mps"] = float(np.max(record.extreme("load_speed_max_mps")))

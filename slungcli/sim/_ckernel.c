@@ -376,7 +376,9 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
         int64_t n_row = carry[C_LOGGED];
         if (n_row * log_every <= n_steps) {
             double *e = log_extremes + N_EXTREMES * n_row;
-            double torque2 = tau_x * tau_x + tau_y * tau_y + tau_z * tau_z;
+            /* rk4.py: the extremes of the logged command u (one quantity per field) */
+            double cmd_thrust = u[6];
+            double torque2 = u[7] * u[7] + u[8] * u[8] + u[9] * u[9];
             double cos_tilt = 1.0 - 2.0 * (x[13] * x[13] + x[14] * x[14]);
             double down = -x[8];
             double load2 = x[3] * x[3] + x[4] * x[4] + x[5] * x[5];
@@ -393,14 +395,14 @@ static void run_loop(double *x, const double *p, double dt, int64_t step_start, 
             int first = i == 0 || (i - 1) % log_every == 0;
             if (first) {
                 e[X_TENSION_MIN] = tension; e[X_TENSION_MAX] = tension;
-                e[X_THRUST_MIN] = thrust; e[X_THRUST_MAX] = thrust;
+                e[X_THRUST_MIN] = cmd_thrust; e[X_THRUST_MAX] = cmd_thrust;
                 e[X_TORQUE_MAX] = torque2; e[X_TILT_MAX] = cos_tilt; e[X_SWING_MAX] = down;
                 e[X_LOAD_SPEED_MAX] = load2; e[X_QUAD_SPEED_MAX] = quad2;
             } else {
                 if (tension < e[X_TENSION_MIN]) e[X_TENSION_MIN] = tension;
                 if (tension > e[X_TENSION_MAX]) e[X_TENSION_MAX] = tension;
-                if (thrust < e[X_THRUST_MIN]) e[X_THRUST_MIN] = thrust;
-                if (thrust > e[X_THRUST_MAX]) e[X_THRUST_MAX] = thrust;
+                if (cmd_thrust < e[X_THRUST_MIN]) e[X_THRUST_MIN] = cmd_thrust;
+                if (cmd_thrust > e[X_THRUST_MAX]) e[X_THRUST_MAX] = cmd_thrust;
                 if (torque2 > e[X_TORQUE_MAX]) e[X_TORQUE_MAX] = torque2;
                 if (cos_tilt < e[X_TILT_MAX]) e[X_TILT_MAX] = cos_tilt;
                 if (down < e[X_SWING_MAX]) e[X_SWING_MAX] = down;

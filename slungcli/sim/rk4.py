@@ -248,7 +248,10 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             carry[C_ABOVE] = above
         n_row = carry[C_LOGGED]
         if n_row * log_every <= n_steps:  # steps after the last sample belong to no sample
-            torque2 = tau_x * tau_x + tau_y * tau_y + tau_z * tau_z
+            # the extremes of the logged command (u: /control's thrust and torque), one
+            # quantity per field; with rotors the plant gets their output (/motors) instead
+            cmd_thrust = u[6]
+            torque2 = u[7] * u[7] + u[8] * u[8] + u[9] * u[9]
             cos_tilt = 1.0 - 2.0 * (x[13] * x[13] + x[14] * x[14])
             down = -x[8]
             load2 = x[3] * x[3] + x[4] * x[4] + x[5] * x[5]
@@ -265,7 +268,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             first = i == 0 or (i - 1) % log_every == 0
             if first:
                 e[X_TENSION_MIN], e[X_TENSION_MAX] = tension, tension
-                e[X_THRUST_MIN], e[X_THRUST_MAX] = thrust, thrust
+                e[X_THRUST_MIN], e[X_THRUST_MAX] = cmd_thrust, cmd_thrust
                 e[X_TORQUE_MAX], e[X_TILT_MAX], e[X_SWING_MAX] = torque2, cos_tilt, down
                 e[X_LOAD_SPEED_MAX], e[X_QUAD_SPEED_MAX] = load2, quad2
             else:
@@ -273,10 +276,10 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
                     e[X_TENSION_MIN] = tension
                 if tension > e[X_TENSION_MAX]:
                     e[X_TENSION_MAX] = tension
-                if thrust < e[X_THRUST_MIN]:
-                    e[X_THRUST_MIN] = thrust
-                if thrust > e[X_THRUST_MAX]:
-                    e[X_THRUST_MAX] = thrust
+                if cmd_thrust < e[X_THRUST_MIN]:
+                    e[X_THRUST_MIN] = cmd_thrust
+                if cmd_thrust > e[X_THRUST_MAX]:
+                    e[X_THRUST_MAX] = cmd_thrust
                 if torque2 > e[X_TORQUE_MAX]:
                     e[X_TORQUE_MAX] = torque2
                 if cos_tilt < e[X_TILT_MAX]:

@@ -18,6 +18,7 @@ from slungcli.analysis.figures.axes import (
 )
 from slungcli.analysis.figures.flight import _slack_shade
 from slungcli.analysis.figures.style import _AXIS_COLORS, _SLACK_COLOR, _legend, _stacked
+from slungcli.analysis.loads import applied_thrust_n, has_rotors
 from slungcli.analysis.params import AnalysisParams
 from slungcli.analysis.signals import intervals_below
 from slungcli.log.record import RunRecord
@@ -28,19 +29,23 @@ def _thrust_tension_figure(record: RunRecord, metrics: Mapping[str, Any], p: Ana
     t = record.time_s
     fig, axes = _stacked(2, 6.5, f"{name}: quadrotor thrust and cable tension")
     ax = axes[0]
+    # the per-step extremes are of the command (/control.thrust_n); with rotors the plant's
+    # thrust is their output, drawn and labelled apart
+    rotors = has_rotors(record)
     band = _extreme_band(ax, record, "thrust_min_n", "thrust_max_n", color="tab:cyan",
-                         label="min, max of\nevery step")
-    rotors = record.rotor_thrust_n.shape[0] == record.n_samples and record.n_samples > 0
-    # with rotors the plant's thrust is theirs (the extremes are of it); the command differs
-    thrust = record.rotor_thrust_n if rotors else record.thrust_n
+                         label="commanded: min, max\nof every step" if rotors
+                         else "min, max of\nevery step")
+    thrust = applied_thrust_n(record)
     if rotors:
-        _plot(ax, t, record.thrust_n, color="0.55", label="commanded", lw=0.8)
-    _plot(ax, t, thrust, color="tab:blue", label="thrust T (rotors)" if rotors else "thrust T")
+        _plot(ax, t, record.thrust_n, color="0.55", label="commanded |f^n|", lw=0.8)
+    _plot(ax, t, thrust, color="tab:blue",
+          label="applied (rotors' output)" if rotors else "thrust T (as commanded)")
     hover = _metric(metrics, "thrust.hover_n")
     if hover is not None:
         ax.axhline(hover, color="0.3", ls="--", lw=1.0,
                    label=f"hover (m_q + m_l) g\n= {hover:.3g} N")
-    _clip_y(ax, t, [thrust, *band], "N", keep=[hover] if hover is not None else [])
+    _clip_y(ax, t, [thrust, record.thrust_n, *band], "N",
+            keep=[hover] if hover is not None else [])
     ax.set_ylabel("thrust [N]")
     _legend(ax)
     ax = axes[1]
@@ -104,12 +109,23 @@ def _attitude_figure(record: RunRecord, metrics: Mapping[str, Any], name: str) -
 
 def _torque_figure(record: RunRecord, name: str) -> Any:
     t = record.time_s
-    fig, axes = _stacked(1, 4.0, f"{name}: quadrotor torques (body frame)")
+    rotors = has_rotors(record)
+    title = (f"{name}: quadrotor torques (body frame): commanded and applied by the rotors"
+             if rotors else f"{name}: quadrotor torques (body frame)")
+    fig, axes = _stacked(1, 4.0, title)
     ax = axes[0]
+    shown = [record.torque_nm]
     for j, axis in enumerate("xyz"):
-        _plot(ax, t, record.torque_nm[:, j], color=_AXIS_COLORS[j], label=f"tau {axis}")
+        _plot(ax, t, record.torque_nm[:, j], color=_AXIS_COLORS[j], lw=0.8 if rotors else None,
+              alpha=0.5 if rotors else None,
+              label=f"tau {axis} commanded" if rotors else f"tau {axis}")
+    if rotors:  # what the rotors give (their lag and limits): what turns the vehicle
+        for j, axis in enumerate("xyz"):
+            _plot(ax, t, record.rotor_torque_nm[:, j], color=_AXIS_COLORS[j],
+                  label=f"tau {axis} applied")
+        shown.append(record.rotor_torque_nm)
     ax.axhline(0.0, color="0.5", lw=0.7)
-    _clip_y(ax, t, [record.torque_nm], "N m", keep=[0.0])
+    _clip_y(ax, t, shown, "N m", keep=[0.0])
     ax.set_ylabel("torque [N m]")
     _legend(ax)
     _finish_time_axes(axes, record)
