@@ -429,13 +429,12 @@ def _criteria_file(folder: Path, name: str, content: str | bytes) -> Path:
     return path
 
 
-def test_unknown_metric_in_max_lists_the_valid_names(call_slung, logs: Logs) -> None:
+def test_unknown_metric_in_max_names_the_nearest(call_slung, logs: Logs) -> None:
     line = one_line_error(*call_slung("analyze", logs.s1, "--max", "swing.peek_deg=3"))
     assert "unknown metric 'swing.peek_deg'" in line
     assert "did you mean 'swing.peak_deg'" in line
-    listed = line.split("valid names:", 1)[1]
-    for name in metric_names():
-        assert name in listed
+    assert "--list-metrics" in line
+    assert sum(name in line for name in metric_names()) <= 3
 
 
 @pytest.mark.parametrize(("args", "words"), [
@@ -458,8 +457,8 @@ def test_malformed_limit_option(call_slung, logs: Logs, args: tuple[str, ...],
 
 @pytest.mark.parametrize(("content", "words"), [
     ("swing.settling_time_s: {max: 4}\nswing.wobble_deg: {max: 1}\n",
-     ("unknown metric 'swing.wobble_deg'", "valid names: stability.max_real_part_1ps",
-      "swing.peak_deg")),
+     ("unknown metric 'swing.wobble_deg'", "did you mean 'swing.peak_deg'",
+      "--list-metrics")),
     ("tracking.final_m: {max: one centimetre}\n", ("tracking.final_m.max", "must be a number")),
     ("tracking.final_m: {maximum: 0.01}\n", ("unknown limit key 'maximum'",)),
     ("tracking.final_m: {max: [0.01\n", ("not valid YAML",)),

@@ -66,7 +66,8 @@ def test_parse_criteria_mapping_form():
         {"tracking.waypoint_2_arrival_s": {"max": 30}})
 
 
-def test_unknown_metric_names_the_nearest_and_lists_the_valid_names():
+def test_unknown_metric_names_the_nearest_not_fifty():
+    """Issue 17 D: the nearest names (at most 3) and where the list is, not every name."""
     with pytest.raises(CriteriaError) as err:
         parse_criteria({"tracking.finl_m": {"max": 0.01}}, "limits.yaml")
     message = str(err.value)
@@ -74,9 +75,13 @@ def test_unknown_metric_names_the_nearest_and_lists_the_valid_names():
     assert "\n" not in message
     assert message.startswith("limits.yaml: unknown metric 'tracking.finl_m'")
     assert "did you mean 'tracking.final_m'?" in message
-    for m in METRICS:
-        assert m.name in message
-    assert "tracking.waypoint_<k>_arrival_s" in message
+    assert "slung analyze --list-metrics" in message
+    named = [m.name for m in METRICS if m.name in message]
+    assert 1 <= len(named) <= 3, named
+    assert len(message) < 250
+    with pytest.raises(CriteriaError) as err:
+        parse_criteria({"tracking.waypoint_2_arival_s": {"max": 1}}, "limits.yaml")
+    assert "did you mean 'tracking.waypoint_<k>_arrival_s'?" in str(err.value)
 
 
 @pytest.mark.parametrize(("data", "fragment"), [

@@ -18,7 +18,8 @@ A criteria file holds that mapping, or the same mapping under a single top-level
 (so a mission's section can be pasted as is). `--max NAME=VALUE` and `--min NAME=VALUE` set one
 bound each. Merge rule, bound by bound: command line over file over mission (a `--max` replaces
 the mission's max of that metric and keeps its min). Anything else is a `CriteriaError`: an
-unknown metric name (the message names the nearest one and lists the valid names), a limit key
+unknown metric name (the message names the nearest few and points to
+`slung analyze --list-metrics`), a limit key
 other than min / max, a value that is not a finite number, min above max.
 
 Verdict: a criterion fails when its metric is outside the limits or is not defined for the run
@@ -48,7 +49,6 @@ from typing import Any
 
 from slungcli.analysis.metrics import (
     BOOLEAN_METRICS,
-    METRICS,
     format_value,
     metric_info,
     metric_names,
@@ -112,17 +112,30 @@ DEFAULT_LIMITS: tuple[tuple[Limit, str], ...] = (
 )
 
 
-def _valid_names_text() -> str:
-    return ", ".join(metric_names())
+def nearest_metric_names(name: str, n: int = 3) -> list[str]:
+    """The metric names nearest `name` (the waypoint patterns among them), best first; a name
+    with a known prefix (`swing.`) and nothing near gets that group's first names."""
+    import difflib
+
+    names = list(metric_names())
+    close = difflib.get_close_matches(name, names, n=n, cutoff=0.6)
+    if not close:
+        prefix = name.split(".", 1)[0] + "."
+        close = [m for m in names if m.startswith(prefix)][:n] or difflib.get_close_matches(
+            name, names, n=n, cutoff=0.3)
+    return close
 
 
 def _unknown_metric(name: str, source: str) -> CriteriaError:
-    import difflib
-
-    close = difflib.get_close_matches(name, [m.name for m in METRICS], n=1, cutoff=0.6)
-    hint = f" (did you mean '{close[0]}'?)" if close else ""
-    return CriteriaError(f"{source}: unknown metric '{name}'{hint}; valid names: "
-                         f"{_valid_names_text()}")
+    # the nearest few, not the fifty names: `slung analyze --list-metrics` lists them all
+    close = nearest_metric_names(name)
+    if close and close[0] != name:
+        hint = f" (did you mean '{close[0]}'?" + (
+            f" nearest also: {', '.join(close[1:])})" if len(close) > 1 else ")")
+    else:
+        hint = ""
+    return CriteriaError(f"{source}: unknown metric '{name}'{hint}; `slung analyze "
+                         f"--list-metrics` names every metric")
 
 
 def _limit_value(raw: Any, where: str) -> float:
