@@ -246,7 +246,7 @@ def test_check_is_slung_check(call_slung) -> None:
     code, out, _ = call_slung("check", "--scenario", "3", "--json")
     doc = json.loads(out)
     assert stab.stable is doc["stable"] is (code == 0)
-    assert stab.max_real_part_1ps == doc["max_real_part_per_s"]
+    assert stab.max_real_part_1ps == doc["max_real_part_1ps"]
     assert stab.max_real_part_1ps == max(stab.eigenvalues.real)
     assert stab.swing_frequency_radps == doc["swing_mode"]["frequency_radps"]
     assert stab.swing_damping_ratio == doc["swing_mode"]["damping_ratio"]

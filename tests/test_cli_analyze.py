@@ -894,7 +894,7 @@ def test_an_unstable_closed_loop_fails_analyze_through_the_real_commands(run_slu
     assert code == 1, err
     check = json.loads(out)
     assert check["stable"] is False
-    max_re = check["max_real_part_per_s"]
+    max_re = check["max_real_part_1ps"]
     assert 0.003 < max_re < 0.02  # a slow instability: the swing grows over minutes
 
     log = tmp_path / "unstable.mcap"

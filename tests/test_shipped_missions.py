@@ -56,7 +56,7 @@ def test_check_finds_it_stable(name: str, call_slung) -> None:
     assert code == 0, err
     result = json.loads(out)
     assert result["stable"] is True
-    assert result["max_real_part_per_s"] < 0.0
+    assert result["max_real_part_1ps"] < 0.0
 
 
 @pytest.mark.parametrize("name", SHIPPED)

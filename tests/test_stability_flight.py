@@ -304,3 +304,12 @@ def test_slung_check_of_a_vehicle_that_cannot_hover_is_not_flyable(call_slung,
     # a vehicle that can: flyable, with its modes
     code, out, err = call_slung("check", write_mission(flight_text(), "ok.yaml"), "--json")
     assert code == 0 and json.loads(out)["flyable"] is True
+
+
+def test_check_json_names_the_real_part_as_everywhere_else(call_slung) -> None:
+    """Issue 17 D: one name per quantity: `stability.max_real_part_1ps` in analyze and the log,
+    `max_real_part_1ps` in check --json (it said `max_real_part_per_s`)."""
+    code, out, err = call_slung("check", "--scenario", "3", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert "max_real_part_1ps" in doc and "max_real_part_per_s" not in doc

@@ -51,7 +51,7 @@ def check(
         doc = {
             "mission": m.name, "stable": report.stable, "flyable": True,
             "hover_point_m": report.hover_point_m.tolist(),
-            "max_real_part_per_s": report.max_real_part,
+            "max_real_part_1ps": report.max_real_part,
             "eigenvalues": [[v.real, v.imag] for v in report.eigenvalues],
             "swing_mode": {"eigenvalue": [swing.eigenvalue.real, swing.eigenvalue.imag],
                            "frequency_radps": swing.frequency_radps,
