@@ -222,8 +222,11 @@ def test_plan_of_a_path_samples_the_timed_spline() -> None:
     p_minus, _, _ = traj.sample(t - h)
     _, v_mid, _ = traj.sample(t)
     assert np.allclose((p_plus - p_minus) / (2 * h), v_mid, atol=1e-6)
-    scalar = traj.sample(10.0)
-    assert all(x.shape == (1, 3) for x in scalar)
+    scalar = traj.sample(10.0)  # issue 17 D: a number in, one vector out (numpy's rule)
+    assert all(x.shape == (3,) for x in scalar)
+    assert all(np.array_equal(x, y[0]) for x, y in zip(scalar, traj.sample([10.0]),
+                                                       strict=True))
+    assert all(x.shape == (3,) for x in slung.plan(slung.scenario(1)).sample(2.0))
     assert traj.summary.max_speed_mps == pytest.approx(np.linalg.norm(
         traj.sample(np.linspace(0, traj.duration_s, 20001))[1], axis=1).max(), rel=1e-3)
 

@@ -92,7 +92,8 @@ class Trajectory:
 
     def sample(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position m, velocity m/s, acceleration m/s^2) of the reference at times `t` (s, a
-        number or an array), each (n, 3) (n = 1 for a number).
+        number or an array): each (3,) for a number, (n, 3) for n times (numpy's rule: a
+        scalar in, one vector out).
 
         A path: the planned spline and timing, holding the final point at rest after
         `duration_s` (what the simulation tracks). Hover: the hover point at rest, at any time.
@@ -102,15 +103,21 @@ class Trajectory:
         """
         import numpy as np
 
-        times = np.atleast_1d(np.asarray(t, dtype=float))
+        given = np.asarray(t, dtype=float)
+        times = np.atleast_1d(given)
         if times.ndim != 1:
             raise ValueError(f"t must be a number or a 1-D array of times, got shape "
                              f"{times.shape}")
+
+        def shaped(p: np.ndarray, v: np.ndarray, a: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            return (p[0], v[0], a[0]) if given.ndim == 0 else (p, v, a)
+
         if self.summary.trajectory is not None:
-            return self.summary.trajectory.evaluate(times)
+            return shaped(*self.summary.trajectory.evaluate(times))
         if self.kind == "hover":
             position = np.repeat(self.points_m[:1], times.shape[0], axis=0)
-            return position, np.zeros_like(position), np.zeros_like(position)
+            return shaped(position, np.zeros_like(position), np.zeros_like(position))
         raise ValueError("a waypoints mission has no timed reference to sample: the load moves "
                          "on to the next waypoint when it arrives, which only the simulation "
                          "tells (slung.simulate(m).reference_position); the waypoints are "
