@@ -31,7 +31,9 @@ seed: 4
 vary:
   vehicle.load_mass_kg: {uniform: [0.1, 0.4]}
   vehicle.cable_length_m: {values: [0.5, 1.0]}
-criteria: {swing.peak_deg: {max: LIMIT}}
+# the runs stop 3 s into the path, on purpose (short): the default reference.completed limit
+# (issue 17 A.1) would fail every one, so a limit of its own accepts that
+criteria: {swing.peak_deg: {max: LIMIT}, reference.completed: {max: 1}}
 require: {pass_rate: RATE}
 """
 
@@ -174,6 +176,8 @@ def test_run_k_reproduces_the_row_and_analyze_agrees(run_slung, sweep_file,
         cell = row[name]
         if value is None:
             assert cell == "", name
+        elif isinstance(value, bool):  # reference.completed: true / false in the table
+            assert cell == str(value).lower(), name
         else:
             assert float(cell) == value, name  # exactly: the same float64
     assert row["passed"] == "true"
