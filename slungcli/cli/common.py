@@ -5,6 +5,7 @@ mission named on the command line.
 
 from __future__ import annotations
 
+import json
 import os
 import stat
 import sys
@@ -172,8 +173,36 @@ def check_folder(path: Path) -> None:
         fail(f"{path}: folder {folder} does not exist")
 
 
+def mission_from_log(path: Path) -> tuple[Mission, str]:
+    """The resolved mission and the YAML text stored in a log written by `slung sim`."""
+    from slungcli.log.reader_summary import read_text_attachment
+    from slungcli.log.schemas import LogError
+    from slungcli.mission import MissionError, mission_from_stored
+
+    if not path.is_file():
+        fail(f"{path}: no such file" if not path.exists() else f"{path}: not a regular file")
+    try:
+        with path.open("rb") as handle:
+            resolved = read_text_attachment(handle, "mission.json")
+            handle.seek(0)
+            text = read_text_attachment(handle, "mission.yaml")
+    except LogError as exc:
+        fail(f"{path}: {exc}")
+    except OSError as exc:
+        fail(f"{path}: cannot read: {exc.strerror}")
+    try:
+        m = mission_from_stored(json.loads(resolved), f"{path} (stored mission)")
+    except (MissionError, ValueError) as exc:
+        fail(str(exc) if isinstance(exc, MissionError)
+             else f"{path}: attachment mission.json is not valid JSON: {exc}")
+    warn_mission(m)
+    return m, text
+
+
+
 def load_mission(mission: Path | None, scenario: int | None) -> Mission:
-    """The mission named on the command line (a file or --scenario N); its warnings printed."""
+    """The mission named on the command line (a file, a log whose stored mission is used, as
+    `slung sim` does, or --scenario N); its warnings queued."""
     from slungcli.mission import MissionError, load_mission_file, scenario_path
 
     if mission is None and scenario is None:
@@ -182,6 +211,8 @@ def load_mission(mission: Path | None, scenario: int | None) -> Mission:
     if mission is not None and scenario is not None:
         fail(f"give a mission file or --scenario N, not both (got {mission} and "
              f"--scenario {scenario})")
+    if mission is not None and mission.suffix.lower() == ".mcap":
+        return mission_from_log(mission)[0]
     try:
         path = scenario_path(scenario) if scenario is not None else mission
         loaded = load_mission_file(path)
@@ -208,7 +239,8 @@ def root(
 
 
 MissionArg = Annotated[Path | None, typer.Argument(
-    help="Mission YAML file (see `slung mission --schema`).", show_default=False)]
+    help="Mission YAML file (see `slung mission --schema`), or a log (.mcap) whose stored "
+    "mission is used.", show_default=False)]
 ScenarioOpt = Annotated[int | None, typer.Option(
     "--scenario", "-s", help="Use the paper's scenario N (1, 2 or 3) shipped with slung.",
     show_default=False)]

@@ -4,7 +4,6 @@ keys, a re-run from a log's mission, the progress bar, --live).
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -22,6 +21,7 @@ from slungcli.cli.common import (
     flush_warnings,
     interrupted,
     load_mission,
+    mission_from_log,
     stderr,
     warn_first_command,
     warn_mission,
@@ -29,37 +29,11 @@ from slungcli.cli.common import (
 from slungcli.cli.textsafe import safe_markup, safe_stem
 
 if TYPE_CHECKING:
-    from slungcli.mission import Mission
+    pass
 
 
 # ---------------------------------------------------------------------------------------------
 # slung sim
-
-
-def _mission_from_log(path: Path) -> tuple[Mission, str]:
-    """The resolved mission and the YAML text stored in a log written by `slung sim`."""
-    from slungcli.log.reader_summary import read_text_attachment
-    from slungcli.log.schemas import LogError
-    from slungcli.mission import MissionError, mission_from_stored
-
-    if not path.is_file():
-        fail(f"{path}: no such file" if not path.exists() else f"{path}: not a regular file")
-    try:
-        with path.open("rb") as handle:
-            resolved = read_text_attachment(handle, "mission.json")
-            handle.seek(0)
-            text = read_text_attachment(handle, "mission.yaml")
-    except LogError as exc:
-        fail(f"{path}: {exc}")
-    except OSError as exc:
-        fail(f"{path}: cannot read: {exc.strerror}")
-    try:
-        m = mission_from_stored(json.loads(resolved), f"{path} (stored mission)")
-    except (MissionError, ValueError) as exc:
-        fail(str(exc) if isinstance(exc, MissionError)
-             else f"{path}: attachment mission.json is not valid JSON: {exc}")
-    warn_mission(m)
-    return m, text
 
 
 # the sim options that override a mission key, with the flag the user typed
@@ -213,7 +187,7 @@ def sim(
 
     wall_start = time.perf_counter()
     if mission is not None and mission.suffix.lower() == ".mcap" and scenario is None:
-        m, text = _mission_from_log(mission)
+        m, text = mission_from_log(mission)
     else:
         m = load_mission(mission, scenario)
         from slungcli.mission import read_mission_file

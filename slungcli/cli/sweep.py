@@ -59,8 +59,11 @@ class _Progress:
 
 @app.command(short_help="Monte Carlo and grid sweeps of a mission, with a pass rate.")
 def sweep(
-    sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.yaml",
-                                               help="The sweep file (see the README).")],
+    sweep_file: Annotated[Path | None, typer.Argument(
+        metavar="SWEEP.yaml", help="The sweep file (see `slung sweep --schema`).",
+        show_default=False)] = None,
+    schema: Annotated[bool, typer.Option("--schema", help="Print every key of a sweep file: "
+                                         "type, meaning, default, allowed.")] = False,
     output: Annotated[Path | None, typer.Option(
         "-o", "--output", help="Results table (.csv or .parquet; default SWEEP-results.csv "
         "here); with --run K: the run's log (.mcap).")] = None,
@@ -93,6 +96,13 @@ def sweep(
     Exit 0 when the pass rate meets `require` (or none is set), 1 below it, 2 for bad input,
     130 when interrupted (the finished rows are kept; --resume runs the rest).
     """
+    if schema:
+        from slungcli.sweep.reference_doc import sweep_reference
+
+        print(sweep_reference())
+        return
+    if sweep_file is None:
+        fail("no sweep file given: give SWEEP.yaml (see `slung sweep --schema`)")
     from slungcli.mission import MissionError
     from slungcli.sweep.spec import load_sweep_file
 

@@ -37,6 +37,8 @@ MODES = ("sim", "check")
 DISTRIBUTIONS = ("uniform", "normal", "values", "range")
 TOP_KEYS = ("mission", "scenario", "method", "runs", "seed", "vary", "criteria", "require",
             "mode")
+# top-level keys of a mission file: a mission given as a sweep is said to be one
+MISSION_KEYS = frozenset({"vehicle", "controller", "reference", "initial_state", "sim"})
 MAX_RUNS = 1_000_000  # a sweep row is ~1 kB in memory; a million runs is a day of CPU anyway
 MAX_VALUES = 10_000  # items of one `values` list or points of one `range`
 SEED_MAX = 2**63 - 1
@@ -147,6 +149,10 @@ def sweep_from_text(text: str, source: str, base_dir: Path = Path(".")) -> Sweep
     if not isinstance(data, dict):
         raise _fail(source, "", f"not a sweep: the top level must be a mapping of keys "
                     f"({', '.join(TOP_KEYS)}), got {type(data).__name__}")
+    if MISSION_KEYS & set(data) and "vary" not in data:
+        raise _fail(source, "", "this is a mission file; a sweep file needs mission: (the "
+                    "mission file's path) or scenario: N, and vary: {KEY: distribution} "
+                    "(see `slung sweep --schema`)")
     for name in data:
         if name not in TOP_KEYS:
             near = difflib.get_close_matches(str(name), TOP_KEYS, n=1, cutoff=0.5)

@@ -1,0 +1,58 @@
+"""Issue 17 D: the command line, consistent. plan / check / mission take a log as sim does (its
+stored mission); a mission given to sweep is said to be one; `slung sweep --schema`."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from slungcli.sweep.reference_doc import SWEEP_KEYS
+from slungcli.sweep.spec import TOP_KEYS
+
+
+@pytest.fixture(scope="module")
+def s2_log(tmp_path_factory) -> Path:
+    from slungcli.mission import load_mission_file, scenario_path
+    from slungcli.sim.closed_loop import simulate_to_file
+
+    path = tmp_path_factory.mktemp("log") / "s2.mcap"
+    m = load_mission_file(scenario_path(2)).with_values({"sim.duration_s": 0.5})
+    simulate_to_file(m, path, mission_yaml=m.yaml_text)
+    return path
+
+
+@pytest.mark.parametrize("command", ["plan", "check", "mission"])
+def test_plan_check_and_mission_take_a_log(call_slung, s2_log: Path, command: str) -> None:
+    code, out, err = call_slung(command, s2_log, "--json" if command != "mission" else
+                                "--resolved")
+    assert code == 0, err
+    doc = json.loads(out)
+    name = doc["name"] if command == "mission" else doc["mission"]
+    assert name == "scenario-2"
+    if command == "mission":
+        assert doc["sim"]["duration_s"] == 0.5  # the stored mission, not the shipped file
+    code, out, err = call_slung(command, s2_log.with_name("missing.mcap"))
+    assert code == 2 and "no such file" in err and "Traceback" not in err
+
+
+def test_a_mission_given_to_sweep_is_said_to_be_one(call_slung) -> None:
+    from slungcli.mission import scenario_path
+
+    code, _, err = call_slung("sweep", scenario_path(1))
+    assert code == 2
+    [line] = err.strip().splitlines()
+    assert "this is a mission file; a sweep file needs mission:" in line
+    assert "vary:" in line and "slung sweep --schema" in line
+
+
+def test_sweep_schema_names_every_key(call_slung) -> None:
+    code, out, err = call_slung("sweep", "--schema")
+    assert code == 0, err
+    assert out.startswith("| key | type | meaning | default | allowed |")
+    for key in TOP_KEYS:
+        assert f"| `{key}` |" in out
+    assert tuple(k for k, *_ in SWEEP_KEYS) == TOP_KEYS
+    code, _, err = call_slung("sweep")
+    assert code == 2 and "no sweep file given" in err
