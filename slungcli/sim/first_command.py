@@ -28,9 +28,9 @@ def first_reference_row(mission: Mission) -> tuple[np.ndarray, str]:
     if isinstance(ref, WaypointsReference):
         row[:3] = ref.waypoints_m[0]
         return row, "reference.waypoints_m[0]"
-    from slungcli.sim.setup import _planned
+    from slungcli.planning.path import plan_path
 
-    p, v, a = _planned(ref, mission.vehicle).evaluate(np.array([0.0]))
+    p, v, a = plan_path(ref, mission.vehicle).evaluate(np.array([0.0]))
     row[:3], row[3:6], row[6:9] = p[0], v[0], a[0]
     return row, "reference.start_m"
 
