@@ -461,3 +461,20 @@ def test_bad_criteria_raise_criteria_error(scenario2_log, criteria, says) -> Non
 def test_a_bad_window_raises_value_error(scenario2_log, window) -> None:
     with pytest.raises(ValueError, match="window"):
         slung.analyze(scenario2_log, window=window)
+
+
+def test_run_metadata_is_typed(tmp_path: Path) -> None:
+    """Issue 17 D: Run.metadata holds floats, ints, bools and lists, not the log's text."""
+    m = slung.scenario(1).with_values({"sim.duration_s": 0.3, "sim.seed": 7})
+    for run in (slung.simulate(m), slung.read_log(slung.simulate(m).write(tmp_path / "r.mcap"))):
+        md = run.metadata
+        assert md["dt_s"] == 0.001 and isinstance(md["dt_s"], float)
+        assert md["duration_s"] == 0.3 and isinstance(md["log_rate_hz"], float)
+        assert md["seed"] == 7 and type(md["seed"]) is int
+        assert md["stability_stable"] is True
+        assert isinstance(md["stability_max_real_part_1ps"], float)
+        assert isinstance(md["warnings"], list) and all(isinstance(w, str)
+                                                        for w in md["warnings"])
+        assert md["warnings"] == list(run.warnings)
+        assert md["status"] == "ok" and md["mission_name"] == "scenario-1"
+        assert isinstance(md["mission_sha256"], str)

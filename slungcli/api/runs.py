@@ -138,10 +138,31 @@ class Run:
         return self._source
 
     @property
-    def metadata(self) -> dict[str, str]:
-        """The `slung.run` metadata: version, mission name and digest, integrator, dt_s,
-        status, the hover stability result, warnings, ..."""
-        return dict(self._record.metadata)
+    def metadata(self) -> dict[str, str | int | float | bool | list]:
+        """The `slung.run` metadata, typed: version, mission name and digest, integrator and
+        status as strings; dt_s, duration_s, log_rate_hz, simulated_s and the hover stability
+        numbers as floats, seed an int, stability_stable a bool, warnings a list of strings
+        (the log stores text; this is what it means)."""
+        # text whatever it looks like (a mission named "2024" stays a name)
+        text_keys = {"mission_name", "mission_sha256", "slung_version", "status", "integrator",
+                     "reference_kind"}
+
+        def typed(key: str, text: str) -> str | int | float | bool | list:
+            if key in text_keys or not isinstance(text, str):
+                return text
+            if text in ("true", "false"):
+                return text == "true"
+            if text.startswith("["):
+                try:
+                    return list(json.loads(text))
+                except ValueError:
+                    return text
+            try:  # a seed is a whole number; every other number a float, whatever its text
+                return int(text) if key == "seed" else float(text)
+            except ValueError:
+                return text
+
+        return {k: typed(k, v) for k, v in self._record.metadata.items()}
 
     @property
     def status(self) -> str:
