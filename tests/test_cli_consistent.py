@@ -56,3 +56,32 @@ def test_sweep_schema_names_every_key(call_slung) -> None:
     assert tuple(k for k, *_ in SWEEP_KEYS) == TOP_KEYS
     code, _, err = call_slung("sweep")
     assert code == 2 and "no sweep file given" in err
+
+
+def test_na_metrics_are_nan_in_pandas_and_none_in_json(call_slung, tmp_path: Path) -> None:
+    """Issue 17 D (and the README says so): a metric n/a for a run is an empty cell in the CSV,
+    null in Parquet, so NaN in pandas (a float column), and None (null) in every JSON."""
+    pd = pytest.importorskip("pandas")
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text("scenario: 1\nmethod: grid\nvary:\n  sim.duration_s: {values: [0.3]}\n")
+    tables = [tmp_path / "t.csv"]
+    try:
+        import pyarrow  # noqa: F401
+
+        tables.append(tmp_path / "t.parquet")
+    except ImportError:
+        pass
+    for table in tables:
+        code, _, err = call_slung("sweep", sweep, "-o", table, "-q")
+        assert code in (0, 1), err
+        frame = pd.read_csv(table) if table.suffix == ".csv" else pd.read_parquet(table)
+        growth = frame["swing.growth_rate_1ps"]  # n/a on 0.3 s: no swing peaks
+        assert growth.dtype.kind == "f" and growth.isna().all(), (table, growth.tolist())
+    from slungcli.mission import load_mission_file, scenario_path
+    from slungcli.sim.closed_loop import simulate_to_file
+
+    log = tmp_path / "r.mcap"
+    m = load_mission_file(scenario_path(1)).with_values({"sim.duration_s": 0.3})
+    simulate_to_file(m, log, mission_yaml=m.yaml_text)
+    code, out, err = call_slung("analyze", log, "--json", "-")
+    assert json.loads(out)["runs"][0]["metrics"]["swing.growth_rate_1ps"] is None
