@@ -2,7 +2,7 @@
 (bench/scenario3-flight.yaml: rotors, drag, Dryden turbulence, sensors with delay, a 500 Hz
 controller, the hybrid cable) against plain `slung sim --scenario 3`, measured in the same run,
 alternating, best of N each; then the same two missions in-process without the log
-(`closed_loop.simulate`), to show what the kernel and its inputs cost and what the log does.
+(`closed_loop.run_loop`), to show what the kernel and its inputs cost and what the log does.
 
     python bench/bench_flight.py [--quick]
 """
@@ -56,11 +56,11 @@ def run(quick: bool = False) -> list[Figure]:
     print(f"  ratio  {ratio:.2f} (target <= {TARGET_RATIO})")
 
     import slungcli as slung
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop
 
     plain_m, flight_m = slung.scenario(3), slung.load_mission(FLIGHT)
-    sp, _ = best_of(lambda: simulate(plain_m), 3 if quick else 5)
-    sf, _ = best_of(lambda: simulate(flight_m), 3 if quick else 5)
+    sp, _ = best_of(lambda: run_loop(plain_m), 3 if quick else 5)
+    sf, _ = best_of(lambda: run_loop(flight_m), 3 if quick else 5)
     print(f"  in-process, no log: plain {sp:.3f} s, flight {sf:.3f} s ({sf / sp:.2f}x)")
     return [Figure(f"sim: every real-flight feature / plain scenario 3 (best of {repeats})",
                    ratio, TARGET_RATIO, unit="x",

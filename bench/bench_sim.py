@@ -338,15 +338,15 @@ def hover_figures(repeats: int) -> list[Figure]:
     import dataclasses
 
     from slungcli.mission import load_mission_file, scenario_path
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop
 
     m = load_mission_file(scenario_path(1))
     times = {}
     for duration_s in (900.0, 3600.0):
         mm = dataclasses.replace(m, sim=dataclasses.replace(m.sim, duration_s=duration_s))
-        times[duration_s], _ = best_of(lambda mm=mm: simulate(mm), repeats, warmup=0)
+        times[duration_s], _ = best_of(lambda mm=mm: run_loop(mm), repeats, warmup=0)
     ratio = times[3600.0] / (4.0 * times[900.0])
-    print(f"  scenario 1 hover, simulate() in process, best of {repeats}: 900 s in "
+    print(f"  scenario 1 hover, run_loop() in process, best of {repeats}: 900 s in "
           f"{times[900.0]:.3f} s, 3600 s in {times[3600.0]:.3f} s; 3600 s / (4 x 900 s) = "
           f"{ratio:.2f} (target <= 1.3)")
     return [Figure(f"hover 3600 s / (4 x 900 s), scenario 1 (best of {repeats})", ratio, 1.3,
@@ -403,11 +403,11 @@ def log_figures(repeats: int) -> list[Figure]:
     from slungcli.cli.common import write_atomic
     from slungcli.log.writer import encode_run
     from slungcli.mission import load_mission_file, scenario_path
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop
 
     mission = load_mission_file(scenario_path(SCENARIO))
     text = Path(mission.source).read_text(encoding="utf-8")
-    record = simulate(mission, mission_yaml=text).record
+    record = run_loop(mission, mission_yaml=text).record
     out = BUILD / "scenario-3-encode.mcap"
     t0 = time.perf_counter()
     encode_run(record)

@@ -80,11 +80,11 @@ def main(out: str) -> None:
 
     load, check, ref, run = ("mission load (YAML, validation)", "stability check at hover",
                              "reference set-up (plan)",
-                             "simulate_to_file (set-up, kernel, render, compress, write)")
+                             "run_loop_to_file (set-up, kernel, render, compress, write)")
     wrap(cli_sim, "load_mission", load)
     wrap(stability, "check_hover", check)
     wrap(sim_setup, "_reference_setup", ref)
-    wrap(closed_loop, "simulate_to_file", run)
+    wrap(closed_loop, "run_loop_to_file", run)
     t_app = time.perf_counter()
     cli.app(["sim", "--scenario", str(SCENARIO), "-o", out, "--quiet"], standalone_mode=False)
     app_s = time.perf_counter() - t_app

@@ -130,9 +130,12 @@ SCENARIO3_GROUND_WARNING = "warning: initial_state.load_position_m: z = -2 m is 
 
 
 def other_stderr_lines(err: str) -> list[str]:
-    """stderr's lines without scenario 3's below-the-ground warning."""
+    """stderr's lines without scenario 3's below-the-ground warning, nor the warning that a run
+    cut short (the tests' usual --duration) ends before its path does (issue 17 A.1)."""
     return [line for line in err.strip().splitlines()
-            if not line.startswith(SCENARIO3_GROUND_WARNING)]
+            if not line.startswith(SCENARIO3_GROUND_WARNING)
+            and not (line.startswith("warning: sim.duration_s = ")
+                     and "ends before the path does" in line)]
 
 
 def signal_long_sim(target: Path, sig: int, after_s: float = 2.5) -> tuple[int, str]:

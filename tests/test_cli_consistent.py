@@ -15,11 +15,11 @@ from slungcli.sweep.spec import TOP_KEYS
 @pytest.fixture(scope="module")
 def s2_log(tmp_path_factory) -> Path:
     from slungcli.mission import load_mission_file, scenario_path
-    from slungcli.sim.closed_loop import simulate_to_file
+    from slungcli.sim.closed_loop import run_loop_to_file
 
     path = tmp_path_factory.mktemp("log") / "s2.mcap"
     m = load_mission_file(scenario_path(2)).with_values({"sim.duration_s": 0.5})
-    simulate_to_file(m, path, mission_yaml=m.yaml_text)
+    run_loop_to_file(m, path, mission_yaml=m.yaml_text)
     return path
 
 
@@ -78,10 +78,10 @@ def test_na_metrics_are_nan_in_pandas_and_none_in_json(call_slung, tmp_path: Pat
         growth = frame["swing.growth_rate_1ps"]  # n/a on 0.3 s: no swing peaks
         assert growth.dtype.kind == "f" and growth.isna().all(), (table, growth.tolist())
     from slungcli.mission import load_mission_file, scenario_path
-    from slungcli.sim.closed_loop import simulate_to_file
+    from slungcli.sim.closed_loop import run_loop_to_file
 
     log = tmp_path / "r.mcap"
     m = load_mission_file(scenario_path(1)).with_values({"sim.duration_s": 0.3})
-    simulate_to_file(m, log, mission_yaml=m.yaml_text)
+    run_loop_to_file(m, log, mission_yaml=m.yaml_text)
     code, out, err = call_slung("analyze", log, "--json", "-")
     assert json.loads(out)["runs"][0]["metrics"]["swing.growth_rate_1ps"] is None

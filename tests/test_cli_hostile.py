@@ -23,7 +23,7 @@ from slungcli.log.reader import read_run
 from slungcli.log.record import Event
 from slungcli.log.writer import encode_run
 from slungcli.mission import load_mission_file, mission_from_dict, scenario_path
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 
 ESC = "\x1b"
 # a title-setting OSC, a screen clear, a bell, a C1 CSI, a bidi override, and rich markup that
@@ -45,7 +45,7 @@ def crafted_log(path: Path, name: str, description: str = "", message: str = "")
     m = load_mission_file(scenario_path(3))
     data = m.to_dict()
     data["sim"]["duration_s"] = 0.2
-    result = simulate(mission_from_dict(data, "crafted"))
+    result = run_loop(mission_from_dict(data, "crafted"))
     mission = json.loads(result.record.mission_json)
     mission["name"], mission["description"] = name, description
     record = replace(result.record, mission_json=json.dumps(mission),

@@ -91,8 +91,9 @@ def test_summary_line(call_slung, tmp_path: Path) -> None:
     assert match, lines[0]
     assert match["name"] == "scenario-3" and match["integrator"] == "rk4"
     assert float(match["sim"]) == 1.0 and float(match["dt"]) == 0.001
-    # the one warning counted is scenario 3's own (its load starts below z = 0)
-    assert match["path"] == str(out_file) and match["warnings"] == "1"
+    # the warnings counted: scenario 3's own (its load starts below z = 0) and that 1 s ends
+    # before its 180 s path does (issue 17 A.1)
+    assert match["path"] == str(out_file) and match["warnings"] == "2"
     wall = float(match["wall"])
     assert 0.0 < wall < 60.0
     # the factor is 1 s / true wall time, printed to 0 decimals; the wall time to 2

@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from slungcli.mission import HoverReference, InitialState, load_mission_file, scenario_path
 from slungcli.sim import control as ctl
 from slungcli.sim import kernel, model
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 from slungcli.sim.model import N_STATE
 from slungcli.sim.rk4 import rk4_step
 
@@ -282,7 +282,7 @@ def test_closed_loop_returns_level_from_a_tilted_start() -> None:
     m = dataclasses.replace(m, reference=HoverReference((0.0, 0.0, 1.0)),
                             initial_state=InitialState((0.0, 0.0, 1.0), attitude=q),
                             sim=dataclasses.replace(m.sim, duration_s=10.0))
-    result = simulate(m)
+    result = run_loop(m)
     rec = result.record
     assert result.status == "ok"
     assert rec.tilt_deg[0] == pytest.approx(30.0, abs=1e-9)

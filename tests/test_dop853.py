@@ -23,7 +23,7 @@ import pytest
 
 from slungcli.mission import load_mission_file, scenario_path
 from slungcli.sim import kernel
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 from slungcli.sim.dop853 import HeldStepper, continuous_control_run, run_mission
 from slungcli.sim.model import N_STATE, parameters, quad_velocity, swing_angle_deg, tilt_deg
 
@@ -84,7 +84,7 @@ def test_stepper_matches_an_analytic_spin_up() -> None:
 def first_20s():
     """Scenario 3's first 20 s (the start-up transient, where continuous and held control
     differed most: 1.053 mm at t = 0.95 s), RK4 and the reference."""
-    return simulate(mission(3, duration_s=20.0)), simulate(mission(3, "dop853", duration_s=20.0))
+    return run_loop(mission(3, duration_s=20.0)), run_loop(mission(3, "dop853", duration_s=20.0))
 
 
 def test_rk4_agrees_with_the_reference_on_scenario_3(first_20s) -> None:
@@ -104,7 +104,7 @@ def test_rk4_agrees_with_the_reference_on_scenario_3(first_20s) -> None:
                     reason="the full 240 s reference run takes ~15 s: SLUNG_FULL_REFERENCE=1")
 def test_rk4_agrees_with_the_reference_on_all_of_scenario_3() -> None:
     """The acceptance run: the whole of scenario 3 (240.28 s, 240,280 control periods)."""
-    rk, ref = simulate(mission(3)), simulate(mission(3, "dop853"))
+    rk, ref = run_loop(mission(3)), run_loop(mission(3, "dop853"))
     assert ref.status == rk.status == "ok"
     assert ref.simulated_s == rk.simulated_s
     gap = load_gap_m(rk.record.load_position_m, ref.record.load_position_m)
@@ -117,7 +117,7 @@ def test_the_difference_is_rk4s_fourth_order_error() -> None:
     different system (continuous control) would show O(dt) instead; a wrong reference, no order."""
     gaps = []
     for dt in (0.008, 0.004, 0.002):
-        rk = simulate(mission(3, duration_s=3.0, dt_s=dt, log_rate_hz=25.0)).record
+        rk = run_loop(mission(3, duration_s=3.0, dt_s=dt, log_rate_hz=25.0)).record
         ref = run_mission(mission(3, duration_s=3.0, dt_s=dt, log_rate_hz=25.0))
         gaps.append(load_gap_m(rk.load_position_m, ref[0][:, :3]).max())
     ratios = np.array(gaps[:-1]) / np.array(gaps[1:])
@@ -138,7 +138,7 @@ def test_the_reference_is_converged() -> None:
 def test_the_reference_runs_the_same_loop_as_rk4() -> None:
     """Scenario 2's waypoints (arrival switching at every period) and its violent transient: the
     same waypoint arrival times and events as RK4, and the state within 1e-6 m."""
-    rk, ref = simulate(mission(2, duration_s=30.0)), simulate(mission(2, "dop853", duration_s=30.0))
+    rk, ref = run_loop(mission(2, duration_s=30.0)), run_loop(mission(2, "dop853", duration_s=30.0))
     assert rk.waypoint_arrivals_s and ref.waypoint_arrivals_s == rk.waypoint_arrivals_s
     assert [(e.time_s, e.name) for e in ref.record.events] == [
         (e.time_s, e.name) for e in rk.record.events]
@@ -148,7 +148,7 @@ def test_the_reference_runs_the_same_loop_as_rk4() -> None:
 def test_simulated_time_is_the_last_step_for_both_integrators() -> None:
     """The last step taken times dt (1.234 s for 1.2345 s at 1 ms), not the last log sample
     (1.23 s): the same for RK4 and the reference (issue 8 E: 240.27 s against 240.28 s)."""
-    rk, ref = simulate(mission(3, duration_s=1.2345)), simulate(mission(3, "dop853",
+    rk, ref = run_loop(mission(3, duration_s=1.2345)), run_loop(mission(3, "dop853",
                                                                         duration_s=1.2345))
     assert rk.simulated_s == ref.simulated_s == 1234 * 0.001
     assert ref.record.metadata["simulated_s"] == rk.record.metadata["simulated_s"]
@@ -157,8 +157,8 @@ def test_simulated_time_is_the_last_step_for_both_integrators() -> None:
 def test_a_diverging_run_stops_at_the_same_step_as_rk4() -> None:
     m = mission(3, duration_s=1.0)
     m = dataclasses.replace(m, controller=dataclasses.replace(m.controller, kp=(-1e4,) * 3))
-    rk = simulate(m)
-    ref = simulate(dataclasses.replace(m, sim=dataclasses.replace(m.sim, integrator="dop853")))
+    rk = run_loop(m)
+    ref = run_loop(dataclasses.replace(m, sim=dataclasses.replace(m.sim, integrator="dop853")))
     assert rk.status == ref.status == "diverged"
     assert ref.simulated_s == rk.simulated_s and ref.divergence == rk.divergence
     assert ref.record.n_samples == rk.record.n_samples
@@ -239,7 +239,7 @@ def test_holding_the_control_is_a_first_order_effect() -> None:
     assert load_gap_m(continuous, finer).max() < 1e-9
     gaps = []
     for dt in (0.002, 0.001, 0.0005, 0.00025):
-        held = simulate(mission(3, duration_s=3.0, dt_s=dt)).record
+        held = run_loop(mission(3, duration_s=3.0, dt_s=dt)).record
         gaps.append(load_gap_m(held.load_position_m, continuous).max())
     ratios = np.array(gaps[:-1]) / np.array(gaps[1:])
     np.testing.assert_allclose(ratios, 2.0, rtol=0.05)

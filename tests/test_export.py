@@ -178,11 +178,11 @@ def test_streams_and_in_memory_runs(log3: Path) -> None:
         assert all(got[n].tolist() == columns[n].tolist() for n in columns)
     # the log's own mission, flown again in memory
     from slungcli.mission import mission_from_dict
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop
 
     with log3.open("rb") as handle:
         stored = json.loads(read_attachment(handle, "mission.json"))
-    record = simulate(mission_from_dict(stored, "stored mission")).record
+    record = run_loop(mission_from_dict(stored, "stored mission")).record
     got = export.record_columns(record)
     assert list(got) == list(columns)
     assert all(got[n].tolist() == columns[n].tolist() for n in columns)

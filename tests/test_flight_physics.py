@@ -34,7 +34,7 @@ import slungcli as slung
 from slungcli.log.record import RunRecord
 from slungcli.mission import scenario_path
 from slungcli.sim import kernel
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 
 REPO = Path(__file__).resolve().parents[1]
 G = 9.81  # the scenarios' gravity_mps2
@@ -82,7 +82,7 @@ def test_a_hover_in_a_constant_wind_leans_the_cable_at_the_drag_angle(wind_mps, 
     m = _hover3(**{"sim.duration_s": duration_s,
                    "vehicle.drag": {"load_drag_coefficient": cd, "load_area_m2": area_m2},
                    "environment": {"wind": {"mean_mps": list(wind_mps)}}})
-    result = simulate(m)
+    result = run_loop(m)
     rec = result.record
     assert result.status == "ok"
     w = np.array(wind_mps)
@@ -118,7 +118,7 @@ def _slack_run():
         "cable.model": "hybrid", "sim.duration_s": 0.5, "sim.log_rate_hz": 1000.0,
         "vehicle.drag": {"load_drag_coefficient": 1.0, "load_area_m2": 0.1},
         "environment": {"wind": {"mean_mps": wind.tolist()}}})
-    return simulate(m).record, k_kgpm, wind
+    return run_loop(m).record, k_kgpm, wind
 
 
 def _load_acceleration(v: np.ndarray, k_kgpm: float, wind: np.ndarray) -> np.ndarray:
@@ -307,7 +307,7 @@ def test_rotor_thrust_never_exceeds_four_k_w_max_squared():
     from slungcli.analysis.run_metrics import compute_metrics
 
     m, w_max = _saturating_rotors()
-    result = simulate(m)
+    result = run_loop(m)
     rec = result.record
     assert result.status == "ok"
     limit_n = 4.0 * ROTORS["thrust_coefficient"] * w_max**2
@@ -330,7 +330,7 @@ def test_rotor_thrust_never_exceeds_four_k_w_max_squared():
 def test_a_gentle_hover_never_saturates():
     from slungcli.analysis.run_metrics import compute_metrics
 
-    rec = simulate(_hover3(**{"vehicle.rotors": ROTORS, "sim.duration_s": 5.0})).record
+    rec = run_loop(_hover3(**{"vehicle.rotors": ROTORS, "sim.duration_s": 5.0})).record
     assert compute_metrics(rec)["motors.saturation_time_s"] == 0.0
     assert rec.motor_saturated.sum() == 0
 
@@ -346,7 +346,7 @@ def test_motor_speeds_in_a_run_follow_the_configured_time_constant():
     m = _hover3(**{"reference": {"kind": "hover", "position_m": [0.0, 0.0, -1.0]},
                    "vehicle.rotors": ROTORS, "controller.rate_hz": 50.0,
                    "sim.log_rate_hz": 1000.0, "sim.duration_s": 4.0})
-    result = simulate(m)
+    result = run_loop(m)
     assert result.status == "ok"
     rec = result.record
     w, command = rec.motor_speed_radps, rec.motor_speed_command_radps
@@ -389,7 +389,7 @@ def test_the_dryden_turbulence_in_the_loop_has_the_standards_sigma_and_correlati
         "ground_altitude_m": ground_m, "wind": {
             "mean_mps": [mean_mps, 0.0, 0.0],
             "turbulence": {"model": "dryden", "intensity": "moderate"}}}})
-    result = simulate(m)
+    result = run_loop(m)
     assert result.status == "ok"
     rec = result.record
     height_m = rec.quad_position_m[:, 2] - ground_m
@@ -436,7 +436,7 @@ def _sensor_run(seed: int = 7):
     m = _hover3(**{"reference": {"kind": "hover", "position_m": [0.0, 0.0, -1.0]},
                    "sensors": SENSORS, "controller.rate_hz": 250.0, "sim.log_rate_hz": 250.0,
                    "sim.duration_s": 20.0, "sim.seed": seed})
-    result = simulate(m)
+    result = run_loop(m)
     assert result.status == "ok"
     return m, result.record
 
@@ -628,7 +628,7 @@ def test_the_chunk_size_does_not_change_a_run_with_every_feature(rate_hz, log_ra
     each chunk (4 steps per update, 10 per sample)."""
     m = _everything().with_values({"controller.rate_hz": rate_hz,
                                    "sim.log_rate_hz": log_rate_hz})
-    runs = [simulate(m, chunk_steps=c) for c in (7, 333, 20000)]
+    runs = [run_loop(m, chunk_steps=c) for c in (7, 333, 20000)]
     names = [e.name for e in runs[0].record.events]
     assert {"slack", "snap"} <= set(names)
     first = _array_fields(runs[0].record)
@@ -655,12 +655,12 @@ def test_compiled_and_pure_python_kernels_agree_bit_for_bit_with_every_feature(t
         import dataclasses, json, numpy as np
         from slungcli.sim import kernel
         from tests.test_flight_physics import _array_fields, _everything
-        from slungcli.sim.closed_loop import simulate
+        from slungcli.sim.closed_loop import run_loop
         assert not kernel.COMPILED
         arrays = {{}}
         for layout in ("x", "plus"):
             m = _everything().with_values({{"vehicle.rotors.layout": layout}})
-            result = simulate(m)
+            result = run_loop(m)
             for name, value in _array_fields(result.record).items():
                 arrays[layout + "/" + name] = value
             arrays[layout + "/events"] = np.array(json.dumps(
@@ -677,7 +677,7 @@ def test_compiled_and_pure_python_kernels_agree_bit_for_bit_with_every_feature(t
 
     pure = np.load(out)
     for layout in ("x", "plus"):
-        result = simulate(_everything().with_values({"vehicle.rotors.layout": layout}))
+        result = run_loop(_everything().with_values({"vehicle.rotors.layout": layout}))
         compiled = _array_fields(result.record)
         assert compiled["motor_speed_radps"].shape[0] > 0
         for name, value in compiled.items():
@@ -736,7 +736,7 @@ def test_a_quadrotor_that_descends_into_the_ground_is_named():
         "initial_state.load_velocity_mps": [0.0, 0.0, -2.0],
         "initial_state.cable_direction": [0.0, 0.0, 1.0],
         "initial_state.cable_angular_velocity_radps": [0.0, 0.0, 0.0]})
-    result = simulate(m)
+    result = run_loop(m)
     assert result.status == "crashed"
     (crash,) = [e for e in result.record.events if e.name == "crash"]
     assert "the quadrotor hit the ground" in crash.message

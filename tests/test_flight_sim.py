@@ -13,7 +13,7 @@ import pytest
 
 import slungcli as slung
 from slungcli.sim import kernel
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 from slungcli.sim.flight import (
     FP_CONTROL_EVERY,
     FP_DRAG,
@@ -56,7 +56,7 @@ def _assert_same_samples(a, b) -> None:
 def test_hybrid_cable_that_never_goes_slack_flies_as_the_taut_one():
     taut = slung.scenario(3).with_values({"sim.duration_s": 2.0})
     hybrid = taut.with_values({"cable.model": "hybrid"})
-    a, b = simulate(taut).record, simulate(hybrid).record
+    a, b = run_loop(taut).record, run_loop(hybrid).record
     assert b.cable_taut.shape[0] == a.n_samples and np.all(b.cable_taut == 1.0)
     _assert_same_samples(a, b)
     np.testing.assert_allclose(b.cable_distance_m, taut.vehicle.cable_length_m, rtol=1e-12)
@@ -66,7 +66,7 @@ def test_hybrid_cable_that_never_goes_slack_flies_as_the_taut_one():
 def test_a_controller_at_the_step_rate_without_sensors_is_todays_loop():
     plain = slung.scenario(2).with_values({"sim.duration_s": 2.0})
     rated = plain.with_values({"controller.rate_hz": 1.0 / plain.sim.dt_s})
-    a, b = simulate(plain).record, simulate(rated).record
+    a, b = run_loop(plain).record, run_loop(rated).record
     _assert_same_samples(a, b)
     assert [e.message for e in a.events] == [e.message for e in b.events]
 
@@ -167,8 +167,8 @@ FULL = {
 
 def test_the_reference_integrator_flies_every_feature_and_rk4_agrees_with_it():
     m = slung.scenario(3).with_values({**FULL, "sim.duration_s": 2.0})
-    rk4 = simulate(m).record
-    ref = simulate(m.with_values({"sim.integrator": "dop853"})).record
+    rk4 = run_loop(m).record
+    ref = run_loop(m.with_values({"sim.integrator": "dop853"})).record
     # the same sampled-data system: RK4's truncation error alone (1e-9 m here)
     np.testing.assert_allclose(rk4.load_position_m, ref.load_position_m, rtol=0, atol=1e-7)
     np.testing.assert_allclose(rk4.motor_speed_radps, ref.motor_speed_radps, rtol=1e-6)

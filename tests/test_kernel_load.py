@@ -72,11 +72,11 @@ def test_slung_runs_on_the_python_reference_when_the_symbol_is_missing() -> None
         ctypes.CDLL = WithoutRk4
         from slungcli.sim import kernel
         from slungcli.mission import load_mission_file, scenario_path
-        from slungcli.sim.closed_loop import simulate
+        from slungcli.sim.closed_loop import run_loop
         assert not kernel.COMPILED
         m = load_mission_file(scenario_path(3))
         m = dataclasses.replace(m, sim=dataclasses.replace(m.sim, duration_s=0.05))
-        result = simulate(m)
+        result = run_loop(m)
         assert result.status == "ok" and result.record.n_samples == 6
         sys.argv = ["slung", "--version"]
         from slungcli.cli import entry

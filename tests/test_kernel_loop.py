@@ -16,7 +16,7 @@ import pytest
 from slungcli.log.record import EXTREME_FIELDS, RunRecord
 from slungcli.mission import load_mission_file, scenario_path
 from slungcli.sim import kernel, stability
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 from slungcli.sim.control import N_CONTROL
 from slungcli.sim.model import N_STATE, TINY_STATE, initial_state_vector, parameters
 from slungcli.sim.rk4 import MODE_WAYPOINTS, rk4_run
@@ -50,8 +50,8 @@ def reduce_blocks(values: np.ndarray, stride: int, name: str) -> np.ndarray:
 @pytest.mark.parametrize("duration_s", [
     60.0, pytest.param(1.5, marks=pytest.mark.fallback)])
 def test_extremes_at_100_hz_are_the_extremes_of_every_step(duration_s: float) -> None:
-    full = simulate(mission(2, duration_s=duration_s, log_rate_hz=1000.0)).record
-    rec = simulate(mission(2, duration_s=duration_s)).record
+    full = run_loop(mission(2, duration_s=duration_s, log_rate_hz=1000.0)).record
+    rec = run_loop(mission(2, duration_s=duration_s)).record
     assert full.n_samples == 10 * (rec.n_samples - 1) + 1
     values = sampled(full)
     for name in EXTREME_FIELDS:
@@ -68,7 +68,7 @@ def test_extremes_at_100_hz_are_the_extremes_of_every_step(duration_s: float) ->
 
 def test_scenario_2_peaks_between_samples_are_kept() -> None:
     """The issue's figures: 7.264 N and 57.02 N at full rate, 6.748 N and 56.18 N sampled."""
-    rec = simulate(mission(2)).record
+    rec = run_loop(mission(2)).record
     assert rec.tension_n.max() == pytest.approx(6.748, abs=5e-4)
     assert rec.thrust_n.max() == pytest.approx(56.18, abs=5e-3)
     assert rec.tension_max_n.max() == pytest.approx(7.264, abs=5e-4)
@@ -80,8 +80,8 @@ def test_scenario_2_peaks_between_samples_are_kept() -> None:
 def test_steps_after_the_last_sample_belong_to_none() -> None:
     """105 steps at stride 10: 11 samples; steps 101..105 go into no row (and overrun none)."""
     m = mission(3, duration_s=0.105)
-    full = simulate(mission(3, duration_s=0.105, log_rate_hz=1000.0)).record
-    rec = simulate(m).record
+    full = run_loop(mission(3, duration_s=0.105, log_rate_hz=1000.0)).record
+    rec = run_loop(m).record
     assert rec.n_samples == 11 and full.n_samples == 106
     values = sampled(full)
     for name in EXTREME_FIELDS:
@@ -96,7 +96,7 @@ def loop_arrays(n_log: int):
                 log_extremes=np.full((n_log, 9), np.nan), events=np.zeros((64, 3)))
 
 
-def run_loop(fn, m, x0: np.ndarray, chunk: int):
+def run_chunked(fn, m, x0: np.ndarray, chunk: int):
     """The loop as simulate runs it, in chunks of `chunk` steps (not a multiple of the stride)."""
     n_steps, stride = n_steps_of(m), log_stride(m)
     mode, table, _ = reference_table(m, n_steps)
@@ -124,8 +124,8 @@ def initial(m) -> np.ndarray:
 def compare(m, x0: np.ndarray, chunk: int = 37) -> None:
     if not kernel.COMPILED:
         pytest.skip("the compiled kernel is not built here: nothing to compare against")
-    x_py, a_py = run_loop(rk4_run, m, x0, chunk)
-    x_c, a_c = run_loop(kernel.rk4_run, m, x0, chunk)
+    x_py, a_py = run_chunked(rk4_run, m, x0, chunk)
+    x_c, a_c = run_chunked(kernel.rk4_run, m, x0, chunk)
     np.testing.assert_array_equal(x_py, x_c)
     for name in a_py:
         np.testing.assert_array_equal(a_py[name], a_c[name], err_msg=name)
@@ -154,7 +154,7 @@ def test_rk4_run_integrates_each_period_with_the_step_it_is_given() -> None:
         calls.append((u.copy(), dt))
         x[0] += 1.0
 
-    x, a = run_loop(lambda *args: rk4_run(*args, step=shift), m, x0, chunk=7)
+    x, a = run_chunked(lambda *args: rk4_run(*args, step=shift), m, x0, chunk=7)
     stride = log_stride(m)
     assert len(calls) == 50 and all(dt == m.sim.dt_s for _, dt in calls)
     expected = x0[0] + stride * np.arange(a["log_x"].shape[0])
@@ -174,7 +174,7 @@ def test_flush_of_vanishing_components_is_the_same_in_python_and_c() -> None:
     tiny = TINY_STATE * np.array([0.3, 3.0, 0.99, 1.01, 50.0, 0.5, 2.0, 0.7, 8.0, 0.1])
     x0[[0, 1, 3, 4, 6, 7, 13, 14, 16, 17]] = tiny
     compare(m, x0, chunk=7)
-    x_py, a = run_loop(rk4_run, m, x0, 7)
+    x_py, a = run_chunked(rk4_run, m, x0, 7)
     # x 0.3 TINY_STATE (moving at most 1e-3 TINY_STATE in a step) is flushed, y 3 TINY_STATE kept
     assert a["log_x"][1][0] == 0.0 and a["log_x"][1][1] != 0.0
     values = np.concatenate([x_py, a["log_x"].ravel(), a["log_u"].ravel()])
@@ -186,7 +186,7 @@ def test_a_long_hover_has_no_subnormal_numbers() -> None:
     decay below 1e-308 (~1e-321 by then) and every step slows down 30x."""
     if not kernel.COMPILED:
         pytest.skip("3.6 million steps need the compiled kernel")
-    result = simulate(mission(1, duration_s=3600.0))
+    result = run_loop(mission(1, duration_s=3600.0))
     rec = result.record
     assert result.status == "ok" and rec.time_s[-1] == pytest.approx(3600.0)
     arrays = [getattr(rec, f.name) for f in dataclasses.fields(rec)
@@ -215,7 +215,7 @@ def unstable_mission(duration_s: float):
 
 @pytest.mark.fallback
 def test_an_unstable_hover_is_a_warning_and_metadata_of_the_run() -> None:
-    result = simulate(unstable_mission(0.2))
+    result = run_loop(unstable_mission(0.2))
     meta = result.record.metadata
     m = unstable_mission(0.2)
     report = stability.check_hover(m)
@@ -237,7 +237,7 @@ def test_an_unstable_hover_is_a_warning_and_metadata_of_the_run() -> None:
 
 
 def test_a_stable_hover_is_metadata_and_no_warning() -> None:
-    result = simulate(mission(3, duration_s=0.1))
+    result = run_loop(mission(3, duration_s=0.1))
     meta = result.record.metadata
     assert meta["stability_stable"] == "true"
     assert float(meta["stability_max_real_part_1ps"]) < 0.0

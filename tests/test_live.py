@@ -55,12 +55,12 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def record():
     """Scenario 1 for 1 s (100 samples at 100 Hz, a slack-cable event at its start)."""
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop
 
     m = load_mission_file(scenario_path(1))
     data = m.to_dict()
     data["sim"]["duration_s"] = DURATION_S
-    return simulate(mission_from_dict(data, m.source)).record
+    return run_loop(mission_from_dict(data, m.source)).record
 
 
 class Log:

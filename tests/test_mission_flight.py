@@ -350,10 +350,10 @@ def test_slung_sim_re_runs_an_old_log_with_the_taut_cable(tmp_path: Path, call_s
     """The real `slung sim OLD.mcap`: the stored mission without `cable` re-runs taut."""
     from slungcli.log.reader_summary import read_text_attachment
     from slungcli.log.writer import encode_run
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop
 
     m = load_mission_file(scenario_path(1)).with_values({"sim.duration_s": 0.05})
-    record = simulate(m).record
+    record = run_loop(m).record
     old = json.loads(record.mission_json)
     del old["cable"]
     old_log = tmp_path / "old.mcap"

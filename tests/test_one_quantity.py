@@ -12,7 +12,7 @@ from slungcli.analysis.figures.loads import _thrust_tension_figure, _torque_figu
 from slungcli.analysis.params import params_from_mission
 from slungcli.analysis.run_metrics import compute_metrics
 from slungcli.mission import load_mission_file, scenario_path
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 
 SNAP = scenario_path(1).parents[0] / "slack-snap.yaml"
 
@@ -21,7 +21,7 @@ SNAP = scenario_path(1).parents[0] / "slack-snap.yaml"
 def snap():
     # the snap and the braking that saturates the rotors are in the first 4 s
     m = load_mission_file(SNAP).with_values({"sim.duration_s": 4.0})
-    return m, simulate(m).record
+    return m, run_loop(m).record
 
 
 def test_each_extreme_bounds_its_own_field(snap) -> None:
@@ -49,7 +49,7 @@ def test_commanded_and_applied_are_separate_metrics(snap) -> None:
 
 def test_without_rotors_command_and_applied_are_one() -> None:
     m = load_mission_file(scenario_path(3)).with_values({"sim.duration_s": 1.0})
-    r = simulate(m).record
+    r = run_loop(m).record
     metrics = compute_metrics(r, params_from_mission(m.to_dict()))
     assert metrics["thrust.max_n"] == metrics["thrust.command_max_n"] == r.thrust_max_n.max()
     assert metrics["torque.peak_nm"] == metrics["torque.command_peak_nm"]

@@ -22,7 +22,7 @@ import pytest
 from slungcli.log.record import EXTREME_FIELDS
 from slungcli.mission import load_mission_file, scenario_path
 from slungcli.sim import kernel
-from slungcli.sim.closed_loop import SimResult, simulate
+from slungcli.sim.closed_loop import SimResult, run_loop
 
 REPO = Path(__file__).resolve().parents[1]
 M_Q, M_L, G = 1.0, 0.146, 9.81
@@ -43,17 +43,17 @@ def with_controller(m, **changes):
 
 @pytest.fixture(scope="module")
 def run1() -> SimResult:
-    return simulate(mission(1))
+    return run_loop(mission(1))
 
 
 @pytest.fixture(scope="module")
 def run2() -> SimResult:
-    return simulate(mission(2))
+    return run_loop(mission(2))
 
 
 @pytest.fixture(scope="module")
 def run3() -> SimResult:
-    return simulate(mission(3))
+    return run_loop(mission(3))
 
 
 def check_constraints(rec) -> None:
@@ -164,7 +164,7 @@ def test_scenario_2_reports_the_inversion_and_the_load_above(run2: SimResult) ->
 
 
 def test_scenario_2_without_allow_load_above_stops_there() -> None:
-    result = simulate(mission(2, allow_load_above=False))
+    result = run_loop(mission(2, allow_load_above=False))
     assert result.status == "diverged"
     assert "above the quadrotor" in result.divergence
     rec = result.record
@@ -214,11 +214,11 @@ def test_pure_python_fallback_gives_the_same_numbers(tmp_path: Path) -> None:
         import dataclasses, numpy as np
         from slungcli.sim import kernel
         from slungcli.mission import load_mission_file, scenario_path
-        from slungcli.sim.closed_loop import simulate
+        from slungcli.sim.closed_loop import run_loop
         assert not kernel.COMPILED
         m = load_mission_file(scenario_path(3))
         m = dataclasses.replace(m, sim=dataclasses.replace(m.sim, duration_s=0.5))
-        rec = simulate(m).record
+        rec = run_loop(m).record
         np.savez({str(out)!r}, **{{f: getattr(rec, f) for f in {fields!r}}})
     """)
     env = {**os.environ, "SLUNG_PURE_PYTHON": "1", "NUMBA_DISABLE_JIT": "1",
@@ -227,7 +227,7 @@ def test_pure_python_fallback_gives_the_same_numbers(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                           timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
-    compiled = simulate(mission(3, duration_s=0.5)).record
+    compiled = run_loop(mission(3, duration_s=0.5)).record
     pure = np.load(out)
     assert compiled.n_samples == 51
     for name in fields:
@@ -240,7 +240,7 @@ def test_pure_python_fallback_gives_the_same_numbers(tmp_path: Path) -> None:
 
 def test_alpha_3_diverges_and_keeps_the_samples_up_to_there() -> None:
     """The paper's alpha = 3 on scenario 1 (ERRATA: every scenario diverges with it)."""
-    result = simulate(with_controller(mission(1), alpha=3.0, k_rate=0.5))
+    result = run_loop(with_controller(mission(1), alpha=3.0, k_rate=0.5))
     assert result.status == "diverged"
     assert result.divergence.startswith("diverged at t = ")
     assert "\n" not in result.divergence
@@ -259,7 +259,7 @@ def test_alpha_3_diverges_and_keeps_the_samples_up_to_there() -> None:
 
 
 def test_huge_gain_diverges_on_speed() -> None:
-    result = simulate(with_controller(mission(3), kp=(-1e4, -1e4, -1e4)))
+    result = run_loop(with_controller(mission(3), kp=(-1e4, -1e4, -1e4)))
     assert result.status == "diverged"
     assert "100 m/s" in result.divergence
     assert result.record.n_samples >= 1
@@ -273,12 +273,12 @@ def test_dop853_stops_a_diverging_run_too() -> None:
     code = textwrap.dedent("""
         import dataclasses
         from slungcli.mission import load_mission_file, scenario_path
-        from slungcli.sim.closed_loop import simulate
+        from slungcli.sim.closed_loop import run_loop
         m = load_mission_file(scenario_path(3))
         m = dataclasses.replace(
             m, controller=dataclasses.replace(m.controller, kp=(-1e4, -1e4, -1e4)),
             sim=dataclasses.replace(m.sim, integrator="dop853"))
-        result = simulate(m)
+        result = run_loop(m)
         print(result.status, result.simulated_s)
     """)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
@@ -295,7 +295,7 @@ def test_dop853_stops_a_diverging_run_too() -> None:
 
 def test_simulation_is_deterministic() -> None:
     m = mission(1, duration_s=2.0)
-    a, b = simulate(m).record, simulate(m).record
+    a, b = run_loop(m).record, run_loop(m).record
     for name in ("load_position_m", "cable_direction", "quad_orientation", "thrust_n",
                  "torque_nm", "tension_n"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from slungcli.mission import HoverReference, InitialState, load_mission_file, scenario_path
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 from slungcli.sim.stability import check_hover
 
 M_Q, M_L, L, G = 1.0, 0.146, 0.65, 9.81
@@ -108,7 +108,7 @@ def swing_run(scenario3, w):
                             initial_state=InitialState((0.0, 0.0, 1.0),
                                                        cable_angular_velocity_radps=w),
                             sim=dataclasses.replace(scenario3.sim, duration_s=10.0))
-    result = simulate(m)
+    result = run_loop(m)
     assert result.status == "ok"
     return result.record
 

@@ -18,7 +18,7 @@ import pytest
 
 from slungcli.mission import HoverReference, InitialState, load_mission_file, scenario_path
 from slungcli.mission.types import ControllerModel, Rotors, Sensors
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 from slungcli.sim.stability import check_hover
 
 DT = 0.001  # scenario 3's step
@@ -129,7 +129,7 @@ def test_slow_controller_or_long_delay_destabilises_and_the_simulator_agrees(
         report = check_hover(m)
         assert report.stable is stable, steps
         assert report.flight.discrete
-        record = simulate(m).record
+        record = run_loop(m).record
         slope = envelope_slope(record, 4.0, 12.0)
         assert (slope < 0) is stable
         assert slope == pytest.approx(report.max_real_part, abs=0.01)
@@ -150,7 +150,7 @@ def test_delay_not_a_whole_number_of_periods(scenario3) -> None:
     attitude = [md.eigenvalue for md in report.modes
                 if 15 < md.eigenvalue.imag < 40 and md.swing_share < 0.05]
     assert len(attitude) == 2  # roll and pitch
-    poles = prony_rates(simulate(m).record.body_rate_radps[:, 0], 1000.0, 16)
+    poles = prony_rates(run_loop(m).record.body_rate_radps[:, 0], 1000.0, 16)
     measured = poles[np.argmin(np.abs(poles - attitude[0]))]
     assert abs(measured - attitude[0]) < 0.01 * abs(attitude[0])
 
@@ -173,7 +173,7 @@ def test_mass_error_gives_the_analytic_altitude_offset(scenario3, model) -> None
     report = check_hover(mission)
     assert report.stable
     np.testing.assert_allclose(report.flight.offset_m, [0.0, 0.0, e_z], atol=1e-9)
-    record = simulate(mission).record
+    record = run_loop(mission).record
     np.testing.assert_allclose(record.load_position_m[-1], [0.0, 0.0, 1.0 + e_z], atol=1e-6)
 
 
@@ -210,7 +210,7 @@ def test_swing_mode_with_motor_lag_matches_a_simulated_free_decay(scenario3) -> 
     report = check_hover(m)
     assert report.stable and report.flight.discrete and report.flight.control_every == 4
     swing = report.swing_mode.eigenvalue
-    result = simulate(m)
+    result = run_loop(m)
     assert result.status == "ok"
     poles = prony_rates(result.record.cable_direction[:, 0], 100.0, 16)
     measured = poles[np.argmin(np.abs(poles - swing))]

@@ -1,4 +1,4 @@
-"""The streamed log (simulate_to_file, LogWriter): the same bytes as the in-memory path
+"""The streamed log (run_loop_to_file, LogWriter): the same bytes as the in-memory path
 whatever the chunking, interval events at both ends, the part file, permissions, and memory
 that does not grow with the flight time.
 
@@ -20,7 +20,7 @@ import pytest
 from slungcli.log.reader import read_run
 from slungcli.log.writer import LogWriter, encode_run
 from slungcli.mission import load_mission_file, mission_from_dict, scenario_path
-from slungcli.sim.closed_loop import simulate, simulate_to_file
+from slungcli.sim.closed_loop import run_loop, run_loop_to_file
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -43,9 +43,9 @@ def scenario(k: int, **sim) -> object:
 def test_streamed_log_is_the_in_memory_one(tmp_path: Path, k: int, duration: float,
                                            chunk_steps: int) -> None:
     m = scenario(k, duration_s=duration)
-    memory = simulate(m, mission_yaml="name: x\n")
+    memory = run_loop(m, mission_yaml="name: x\n")
     path = tmp_path / "run.mcap"
-    streamed = simulate_to_file(m, path, mission_yaml="name: x\n",
+    streamed = run_loop_to_file(m, path, mission_yaml="name: x\n",
                                          chunk_steps=chunk_steps)
     data = path.read_bytes()
     assert data == encode_run(memory.record)
@@ -53,7 +53,7 @@ def test_streamed_log_is_the_in_memory_one(tmp_path: Path, k: int, duration: flo
     assert streamed.warnings == memory.warnings and streamed.status == memory.status
     assert streamed.record.events == memory.record.events
     # and the in-memory record does not depend on the chunking either
-    assert encode_run(simulate(m, mission_yaml="name: x\n",
+    assert encode_run(run_loop(m, mission_yaml="name: x\n",
                                         chunk_steps=chunk_steps).record) == data
     back = read_run(io.BytesIO(data))
     assert back.n_samples == memory.record.n_samples
@@ -62,8 +62,8 @@ def test_streamed_log_is_the_in_memory_one(tmp_path: Path, k: int, duration: flo
 def test_same_mission_same_bytes(tmp_path: Path) -> None:
     m = scenario(2, duration_s=12.0)
     a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
-    simulate_to_file(m, a)
-    simulate_to_file(m, b, chunk_steps=1234)
+    run_loop_to_file(m, a)
+    run_loop_to_file(m, b, chunk_steps=1234)
     assert a.read_bytes() == b.read_bytes()
 
 
@@ -71,7 +71,7 @@ def test_interval_events_at_start_and_end() -> None:
     """Scenario 1 starts slack and tilts past 90 deg: each interval is logged when it begins
     (warning) and when it ends (info, "<name>_end", its duration in the message), in time
     order, and the durations add up to the summary warning's total."""
-    result = simulate(scenario(1, duration_s=6.0))
+    result = run_loop(scenario(1, duration_s=6.0))
     events = result.record.events
     assert [e.time_s for e in events] == sorted(e.time_s for e in events)
     for name in ("slack", "tilt"):
@@ -88,7 +88,7 @@ def test_interval_events_at_start_and_end() -> None:
 
 
 def test_an_interval_open_at_the_end_is_closed_there() -> None:
-    result = simulate(scenario(1, duration_s=0.02))  # still slack at 0.02 s
+    result = run_loop(scenario(1, duration_s=0.02))  # still slack at 0.02 s
     ends = [e for e in result.record.events if e.name == "slack_end"]
     assert len(ends) == 1 and ends[0].time_s == pytest.approx(result.simulated_s)
     assert "to the end of the run" in ends[0].message
@@ -108,7 +108,7 @@ def test_part_file_removed_on_interrupt(tmp_path: Path, monkeypatch: pytest.Monk
 
     monkeypatch.setattr(LogWriter, "add", add)
     with pytest.raises(KeyboardInterrupt):
-        simulate_to_file(scenario(3, duration_s=5.0), path, chunk_steps=1000)
+        run_loop_to_file(scenario(3, duration_s=5.0), path, chunk_steps=1000)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.mcap"]
     assert path.read_bytes() == b"older"
 
@@ -117,10 +117,10 @@ def test_replacing_keeps_permissions(tmp_path: Path) -> None:
     path = tmp_path / "r.mcap"
     path.write_bytes(b"older")
     os.chmod(path, 0o640)
-    simulate_to_file(scenario(3, duration_s=0.5), path)
+    run_loop_to_file(scenario(3, duration_s=0.5), path)
     assert (path.stat().st_mode & 0o777) == 0o640
     new = tmp_path / "new.mcap"
-    simulate_to_file(scenario(3, duration_s=0.5), new)
+    run_loop_to_file(scenario(3, duration_s=0.5), new)
     umask = os.umask(0)
     os.umask(umask)
     assert (new.stat().st_mode & 0o777) == 0o666 & ~umask
@@ -138,7 +138,7 @@ def test_writer_refuses_events_out_of_order() -> None:
 
 def test_progress_covers_setup_run_and_end(tmp_path: Path) -> None:
     seen: list[float] = []
-    simulate_to_file(scenario(3, duration_s=10.0), tmp_path / "r.mcap",
+    run_loop_to_file(scenario(3, duration_s=10.0), tmp_path / "r.mcap",
                               progress=seen.append, chunk_steps=1000)
     assert seen[0] > 0.0 and seen[-1] == 1.0 and seen == sorted(seen)
     assert len(seen) >= 10 and max(np.diff(seen)) < 0.2

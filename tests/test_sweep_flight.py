@@ -198,8 +198,8 @@ def test_one_hover_check_for_runs_that_differ_only_in_seed(tmp_path: Path, write
             assert {k: v for k, v in a.items() if k != "wall_s"} == {
                 k: v for k, v in b.items() if k != "wall_s"}
     calls.clear()
-    closed_loop.simulate(spec.mission)  # slung sim: checks every time
-    closed_loop.simulate(spec.mission)
+    closed_loop.run_loop(spec.mission)  # slung sim: checks every time
+    closed_loop.run_loop(spec.mission)
     assert len(calls) == 2
 
 
@@ -231,9 +231,9 @@ def test_one_plan_for_runs_that_fly_one_path(tmp_path: Path, write_mission, miss
     traj = next(iter(setup._PLANS.values()))
     with pytest.raises(ValueError):
         traj.start_m[0] = 1.0
-    kept = closed_loop.simulate(spec.mission).record
+    kept = closed_loop.run_loop(spec.mission).record
     setup._PLANS.clear()
-    anew = closed_loop.simulate(spec.mission).record
+    anew = closed_loop.run_loop(spec.mission).record
     assert len(calls) == 2
     for name in ("load_position_m", "reference_position_m", "tension_n", "reference_path_m"):
         assert getattr(kept, name).tobytes() == getattr(anew, name).tobytes(), name

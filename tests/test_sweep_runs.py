@@ -217,7 +217,7 @@ def test_log_values_equal_the_round_trip_field_by_field() -> None:
                  for name, d in (("delivery", 6.0), ("slack-snap", 4.0), ("hover-gust", 4.0))
                  if (shipped / f"{name}.yaml").exists()]
     for mission in missions:
-        record = closed_loop.simulate(mission).record
+        record = closed_loop.run_loop(mission).record
         mine = logged_record(record)
         back = read_run(io.BytesIO(encode_run(record)), topics=ANALYZE_TOPICS)
         for f in dataclasses.fields(back):

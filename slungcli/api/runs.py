@@ -352,7 +352,7 @@ def simulate(mission: Mission, progress: Callable[[float], None] | None = None) 
     """
     from slungcli.sim import closed_loop as simulation
 
-    result = simulation.simulate(mission, progress=progress, mission_yaml=mission.yaml_text)
+    result = simulation.run_loop(mission, progress=progress, mission_yaml=mission.yaml_text)
     return Run(result.record, mission=mission, result=result)
 
 

@@ -225,7 +225,7 @@ def sim(
         fail(f"{out}: the log must be an .mcap file")
     if mission is not None and mission.exists() and out.resolve() == mission.resolve():
         fail(f"{out}: would overwrite the log being re-run; give another --output")
-    from slungcli.sim.closed_loop import simulate_to_file
+    from slungcli.sim.closed_loop import run_loop_to_file
 
     # Every input checked: say what the mission warns of now, the rest after the run. What
     # is printed is `slung.Run.warnings` (api.runs.warnings_of: the mission's own, then the
@@ -239,7 +239,7 @@ def sim(
 
     def run(progress=None):  # the log is written as the run goes (memory bounded)
         try:
-            return simulate_to_file(m, out, progress=progress, mission_yaml=text)
+            return run_loop_to_file(m, out, progress=progress, mission_yaml=text)
         except OSError as exc:
             fail(f"{out}: cannot write: {exc.strerror or exc}")
 

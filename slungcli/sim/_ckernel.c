@@ -3,7 +3,7 @@
  *
  * A line-by-line port of slungcli/model.py (plant, eq. 6-8 as corrected by ERRATA),
  * slungcli/control.py (reactive force (9)/(12), saturation (14), torque (13), thrust (15)) and
- * slungcli/simulate.py (rk4_step, rk4_run). The Python functions are the reference: they run as
+ * slungcli/sim/rk4.py (rk4_step, rk4_run). The Python functions are the reference: they run as
  * the fallback where this library is absent, and tests check that both give the same numbers.
  * Keep every expression in the same order as the Python source: compiled without fast-math and
  * with -ffp-contract=off, the two then agree bit for bit.
@@ -26,7 +26,7 @@
 /* parameter vector layout: model.py */
 enum { P_MQ, P_ML, P_L, P_G, P_JX, P_JY, P_JZ, P_KP = 7, P_KD = 10, P_KW = 13, P_ALPHA, P_KF,
        P_DELTA, P_KRATE, P_RDOT_DAMPING };
-/* simulate.py */
+/* rk4.py */
 enum { MODE_TABLE = 0, MODE_WAYPOINTS = 1 };
 enum { EV_WAYPOINT = 1, EV_SLACK_START, EV_SLACK_END, EV_INVERT_START, EV_INVERT_END,
        EV_ABOVE_START, EV_ABOVE_END };
@@ -38,7 +38,7 @@ enum { T_ARRIVAL, T_SPEED, T_STOP_ABOVE };
 #define TINY_STATE 1e-50
 /* math.degrees' factor (180 / pi, rounded once), so that Python and C convert alike */
 #define RAD_TO_DEG (180.0 / 3.14159265358979323846)
-/* columns of log_extremes (simulate.py X_*) */
+/* columns of log_extremes (rk4.py X_*) */
 enum { X_TENSION_MIN, X_TENSION_MAX, X_THRUST_MIN, X_THRUST_MAX, X_TORQUE_MAX, X_TILT_MAX,
        X_SWING_MAX, X_LOAD_SPEED_MAX, X_QUAD_SPEED_MAX, N_EXTREMES };
 enum { EV_SNAP = 8, EV_SNAP_ENERGY = 9 };
@@ -271,7 +271,7 @@ static int check_state(const double *x, const double *p, int stop_on_load_above)
 
 #include "_cflight.h"
 
-/* simulate.rk4_run: steps step_start..step_end-1 (and the final sample at n_steps) */
+/* rk4.rk4_run: steps step_start..step_end-1 (and the final sample at n_steps) */
 /* bench/bench_sim.py's floor: n steps of the closed loop's arithmetic alone (control, then the
  * RK4 step with the control held) with none of slung_rk4_run's bookkeeping (reference rows,
  * events, extremes, logging, divergence checks); not used by slung itself */

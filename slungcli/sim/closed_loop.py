@@ -1,5 +1,6 @@
-"""The closed-loop run: `simulate` (the whole run record in memory) and `simulate_to_file`
-(streamed to the log chunk by chunk), the integrator chosen by the mission.
+"""The closed-loop run: `run_loop` (the whole run record in memory, a SimResult; the API's
+`slung.simulate` wraps it in a Run) and `run_loop_to_file` (streamed to the log chunk by chunk),
+the integrator chosen by the mission.
 
 RK4 (default): fixed step dt, the controller evaluated once per step from the state at the step's
 start and held over the step, as a digital controller would be; after each step |r| = |q| = 1 and
@@ -64,13 +65,13 @@ from slungcli.sim.setup import _Setup
 
 @dataclass(frozen=True)
 class SimResult:
-    record: RunRecord  # simulate(): every sample; simulate_to_file(): events and metadata only
+    record: RunRecord  # run_loop(): every sample; run_loop_to_file(): events and metadata only
     status: str  # "ok" | "diverged" | "crashed"
     warnings: tuple[str, ...]
     divergence: str = ""
     simulated_s: float = 0.0
     waypoint_arrivals_s: tuple[float, ...] = ()
-    log_bytes: int = 0  # simulate_to_file(): the size of the log written
+    log_bytes: int = 0  # run_loop_to_file(): the size of the log written
 
 
 def _run_chunks(setup: _Setup, chunk_steps: int, progress: Callable[[float], None] | None,
@@ -190,13 +191,13 @@ def _merge_flight(row: np.ndarray, running: np.ndarray) -> None:
 _SETUP_SHARE, _RUN_SHARE = 0.02, 0.96
 
 
-def simulate(mission: Mission, progress: Callable[[float], None] | None = None,
+def run_loop(mission: Mission, progress: Callable[[float], None] | None = None,
              mission_yaml: str = "", chunk_steps: int = 20000,
              extra_events: tuple[Event, ...] = ()) -> SimResult:
     """Run the mission's closed loop with its integrator; `progress(fraction)` is called as it goes.
 
     Deterministic: the same mission gives the same numbers, bit for bit, whatever chunk_steps.
-    The whole run is kept in memory (see simulate_to_file for a log of any length).
+    The whole run is kept in memory (see run_loop_to_file for a log of any length).
     """
     setup = _Setup(mission, extra_events)
     if progress is not None:
@@ -221,14 +222,14 @@ def simulate(mission: Mission, progress: Callable[[float], None] | None = None,
     return SimResult(record, status, warnings, divergence, simulated, arrivals)
 
 
-def simulate_to_file(mission: Mission, path: str | Path,
+def run_loop_to_file(mission: Mission, path: str | Path,
                      progress: Callable[[float], None] | None = None, mission_yaml: str = "",
                      chunk_steps: int = 20000, extra_events: tuple[Event, ...] = ()
                      ) -> SimResult:
-    """simulate(), writing the log to `path` as the run goes: memory does not grow with the
+    """run_loop(), writing the log to `path` as the run goes: memory does not grow with the
     flight time. The file is written as `.NAME.XXXX.part` in its folder and renamed when
     complete; on any exception (Ctrl-C included) the part file is deleted and nothing is left.
-    The bytes are those of `encode_run(simulate(mission).record)`. The result's record
+    The bytes are those of `encode_run(run_loop(mission).record)`. The result's record
     holds the events and metadata, no samples. Raises OSError when the file cannot be written.
     """
     from slungcli.log.atomic import atomic_output

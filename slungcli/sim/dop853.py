@@ -258,10 +258,10 @@ def run_dop853(x0: np.ndarray, p: np.ndarray, dt: float, n_steps: int, stride: i
                progress: Callable[[float], None] | None = None, chunk_steps: int = 2000,
                rtol: float = RTOL, atol: float = ATOL, min_substeps: int = 1,
                flight=None) -> tuple:
-    """The whole run with the reference integrator; returns what `simulate._run_rk4` does:
-    (log_x, log_u, log_ref, log_phase, log_tension, log_extremes, kernel_events, status_code,
-    last_step), and with `flight` (a `flight_setup.FlightInputs`: the real flight) the
-    per-sample flight log after log_extremes."""
+    """The whole run with the reference integrator; returns what the RK4 loop gives
+    (`closed_loop._run_chunks`): (log_x, log_u, log_ref, log_phase, log_tension, log_extremes,
+    kernel_events, status_code, last_step), and with `flight` (a `flight_setup.FlightInputs`:
+    the real flight) the per-sample flight log after log_extremes."""
     (log_x, log_u, log_ref, log_phase, log_tension, log_extremes, events,
      carry) = loop_buffers(n_log)
     x = np.ascontiguousarray(x0 if flight is None else flight.x, dtype=np.float64).copy()
@@ -298,7 +298,7 @@ def run_dop853(x0: np.ndarray, p: np.ndarray, dt: float, n_steps: int, stride: i
 
 def run_mission(mission, rtol: float = RTOL, atol: float = ATOL, min_substeps: int = 1,
                 chunk_steps: int = 2000) -> tuple:
-    """`run_dop853` on a mission, set up as `simulate.simulate` sets it up (for measurements and
+    """`run_dop853` on a mission, set up as `closed_loop.run_loop` sets it up (for measurements and
     tests that need the integrator's options or its log_extremes)."""
     from slungcli.mission import WaypointsReference
     from slungcli.sim.model import initial_state_vector, parameters

@@ -15,14 +15,14 @@ def hold_effect(mission, dts_s: tuple[float, ...] = (0.005, 0.002, 0.001, 0.0005
     period dt_s (the reference integrator) and evaluated continuously, over the mission."""
     import dataclasses
 
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop
 
     continuous_t, continuous = continuous_control_run(mission)
     rows = []
     for dt in dts_s:
         m = dataclasses.replace(mission, sim=dataclasses.replace(mission.sim, dt_s=dt,
                                                                  integrator="dop853"))
-        rec = simulate(m).record
+        rec = run_loop(m).record
         n = min(rec.n_samples, continuous.shape[0])  # the same log times, up to the end
         gap = np.linalg.norm(rec.load_position_m[:n] - continuous[:n], axis=1)
         rows.append((dt, float(gap.max()), float(continuous_t[gap.argmax()])))

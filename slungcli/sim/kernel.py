@@ -1,10 +1,10 @@
 """The compiled extension (sim/_ckernel.c, log/_cjson.c, log/_ccrc.c) through ctypes.
 
-`rk4_run` has the signature of `simulate.rk4_run`; which implementation runs is decided once:
+`rk4_run` has the signature of `rk4.rk4_run`; which implementation runs is decided once:
 the C library when it was built at install time, unless SLUNG_PURE_PYTHON=1. Both give the same
 numbers (tests/test_simulate.py); the C one is ~1000x faster. The log's renderer, number
-scanner, chunk cutter and CRC-32 are here too; runlog falls back to Python (json, numpy, zlib)
-when COMPILED is False.
+scanner, chunk cutter and CRC-32 are here too; the log writer falls back to Python (json,
+numpy, zlib) when COMPILED is False.
 """
 
 from __future__ import annotations
@@ -249,7 +249,7 @@ def take_chunk(chunk: np.ndarray, index: bytes, plan: np.ndarray, numbers: np.nd
 def render(values, ts_sec, ts_nsec, log_ns, phase, str_blob, str_off, const_blob, piece_off,
            piece_len, piece_slot, chan_piece, chan_id, ev_blob, ev_off, ev_before, stamp, p10,
            i0, i1, e0, e1, scratch, out, msg_off) -> int:
-    """_jsonfmt.render, compiled (the caller checks COMPILED first)."""
+    """log.numbers.render, compiled (the caller checks COMPILED first)."""
     values = np.ascontiguousarray(values, dtype=np.float64)
     if values.ndim != 2:
         raise ValueError(f"kernel: render values must be 2-D, got shape {values.shape}")
@@ -272,7 +272,7 @@ def render(values, ts_sec, ts_nsec, log_ns, phase, str_blob, str_off, const_blob
 def rk4_run(x, p, dt, step_start, step_end, n_steps, log_every, mode, ref_table, tolerances,
             carry, log_x, log_u, log_ref, log_phase, log_tension, log_extremes, events,
             flight=None) -> None:
-    """simulate.rk4_run, compiled; falls back to the Python source. Every integer and shape is
+    """rk4.rk4_run, compiled; falls back to the Python source. Every integer and shape is
     checked first (ValueError), so that the C loop can index without bounds checks."""
     _check_rk4_run(x, p, dt, step_start, step_end, n_steps, log_every, mode, ref_table,
                    tolerances, carry, log_x, log_u, log_ref, log_phase, log_tension, log_extremes,
@@ -327,7 +327,7 @@ def _check_rk4_run(x, p, dt, step_start, step_end, n_steps, log_every, mode, ref
     _shape("log_tension", log_tension, np.float64, (n_log,))
     _shape("log_extremes", log_extremes, np.float64, (n_log, _N_EXTREMES))
     max_events = _shape("events", events, np.float64, (None, 3)).shape[0]
-    # carry: waypoint, slack, inverted, logged, events, status, step, above (simulate.C_*)
+    # carry: waypoint, slack, inverted, logged, events, status, step, above (rk4.C_*)
     logged = _int("carry[logged]", carry[3], 0, n_log)
     _int("carry[waypoint]", carry[0], 0, n_ref)
     _int("carry[events]", carry[4], 0, max_events)

@@ -144,7 +144,7 @@ def reference_table(mission: Mission, n_steps: int):
 
 
 class _Setup:
-    """Everything a run needs before its first step (shared by simulate and simulate_to_file)."""
+    """Everything a run needs before its first step (shared by run_loop and run_loop_to_file)."""
 
     def __init__(self, mission: Mission, extra_events: tuple[Event, ...] = ()) -> None:
         sim = mission.sim

@@ -3,7 +3,7 @@ check), its metrics and verdict, one row of the results table.
 
 sim mode: `Mission.with_values` (the varied keys, `sim.seed`, the sweep's criteria as the
 mission's `criteria.<metric>.max|min`, so that `slung analyze` of the run's log gives the same
-verdict) -> `sim.closed_loop.simulate` in memory (no log unless asked) -> the record with the
+verdict) -> `sim.closed_loop.run_loop` in memory (no log unless asked) -> the record with the
 values its log would hold (`logvalues.logged_record`: what `slung analyze` of the written log
 reads, without writing it) -> `api.analyses.evaluate_record`, the code of `slung analyze`.
 
@@ -52,7 +52,7 @@ def _criteria_values(spec: SweepSpec) -> dict[str, float]:
             for bound, v in limits.items()}
 
 
-def run_mission(spec: SweepSpec, task: Task) -> Mission:
+def task_mission(spec: SweepSpec, task: Task) -> Mission:
     """Run `task.index`'s mission, validated (MissionError naming the sweep file and the run)."""
     values = {**dict(task.values), "sim.seed": task.seed, **_criteria_values(spec)}
     try:
@@ -66,7 +66,7 @@ def run_mission(spec: SweepSpec, task: Task) -> Mission:
 def validate_all(spec: SweepSpec, all_tasks: list[Task]) -> None:
     """Validate every run's mission before anything runs (the first bad one raises)."""
     for task in all_tasks:
-        run_mission(spec, task)
+        task_mission(spec, task)
 
 
 def log_name(index: int, runs: int) -> str:
@@ -85,7 +85,7 @@ def execute(spec: SweepSpec, task: Task, logs_dir: str | None = None) -> dict[st
     start = time.perf_counter()
     row: dict[str, Any] = {"run": task.index, "seed": task.seed, **dict(task.values)}
     try:
-        mission = run_mission(spec, task)
+        mission = task_mission(spec, task)
         if spec.mode == "check":
             metrics, passed, failed, status = _check(mission)
         else:
@@ -106,7 +106,7 @@ def _sim(spec: SweepSpec, mission: Mission, task: Task, logs_dir: str | None):
     from slungcli.sim import closed_loop
     from slungcli.sweep.logvalues import logged_record
 
-    result = closed_loop.simulate(mission, mission_yaml=mission.yaml_text)
+    result = closed_loop.run_loop(mission, mission_yaml=mission.yaml_text)
     if logs_dir is not None:
         from slungcli.log.atomic import atomic_output
         from slungcli.log.writer import encode_run
@@ -141,12 +141,12 @@ def _check(mission: Mission):
 
 def write_run_log(spec: SweepSpec, index: int, path: str | Path) -> None:
     """`slung sweep FILE --run K -o PATH`: run K's full log, streamed (the bytes --logs writes:
-    `simulate_to_file` writes those of `encode_run(simulate(m).record)`)."""
+    `run_loop_to_file` writes those of `encode_run(run_loop(m).record)`)."""
     from slungcli.sim import closed_loop
 
     task = tasks(spec, only={index})[0]
-    mission = run_mission(spec, task)
-    closed_loop.simulate_to_file(mission, path, mission_yaml=mission.yaml_text)
+    mission = task_mission(spec, task)
+    closed_loop.run_loop_to_file(mission, path, mission_yaml=mission.yaml_text)
 
 
 # ---------------------------------------------------------------------------------------------
