@@ -587,7 +587,7 @@ def test_same_seed_same_bytes_another_seed_other_bytes_and_a_rerun_from_the_log(
     assert (tmp_path / "r.mcap").read_bytes() == logs["a"]
     # the seed is in the log, and the numbers differ, not only the metadata
     a, c = slung.read_log(tmp_path / "a.mcap"), slung.read_log(tmp_path / "c.mcap")
-    assert a.metadata["seed"] == "1" and c.metadata["seed"] == "2"
+    assert a.metadata["seed"] == 1 and c.metadata["seed"] == 2  # typed (issue 17 D)
     assert not np.array_equal(a.record.wind_at_quad_mps, c.record.wind_at_quad_mps)
     assert not np.array_equal(a.record.measured_load_position_m,
                               c.record.measured_load_position_m)
