@@ -85,3 +85,32 @@ def test_na_metrics_are_nan_in_pandas_and_none_in_json(call_slung, tmp_path: Pat
     run_loop_to_file(m, log, mission_yaml=m.yaml_text)
     code, out, err = call_slung("analyze", log, "--json", "-")
     assert json.loads(out)["runs"][0]["metrics"]["swing.growth_rate_1ps"] is None
+
+
+def test_one_name_per_thing() -> None:
+    """Issue 17 D: `simulate` is the API's (a Run), the loop's is `run_loop` (a SimResult);
+    `run_mission` flies a mission (dop853), the sweep's builder is `task_mission`; the kernel's
+    per-chunk flight inputs are `FlightChunk`, not a third `Flight` beside the flight modules;
+    no comment names a module that was renamed (slungcli/log/ is being rewritten apart)."""
+    import re
+
+    import slungcli
+    from slungcli.sim import closed_loop, dop853, rk4
+    from slungcli.sweep import runner
+
+    assert slungcli.simulate.__module__ == "slungcli.api.runs"
+    assert not hasattr(closed_loop, "simulate") and hasattr(closed_loop, "run_loop")
+    assert not hasattr(runner, "run_mission") and hasattr(runner, "task_mission")
+    assert hasattr(dop853, "run_mission")
+    assert not hasattr(rk4, "Flight") and hasattr(rk4, "FlightChunk")
+    root = Path(__file__).resolve().parents[1]
+    stale = re.compile(r"\bsimulate\.(?:py|rk4_run|simulate|_run_rk4|C_)|\brunlog\b|_jsonfmt")
+    found = []
+    for path in [*root.glob("slungcli/**/*.py"), *root.glob("slungcli/**/*.[ch]"),
+                 *root.glob("slungcli/**/*.md")]:
+        if "slungcli/log/" in path.as_posix():
+            continue
+        for k, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if stale.search(line):
+                found.append(f"{path.relative_to(root)}:{k}: {line.strip()}")
+    assert found == []

@@ -202,9 +202,9 @@ class FlightInputs:
             self.wind_row = np.array([mean], dtype=float)
 
     def chunk(self, start: int, end: int, n_log: int):
-        """The `rk4.Flight` for steps start..end-1 (row 0 = step start), with zeroed log rows.
+        """The `rk4.FlightChunk` for steps start..end-1 (row 0 = step start), with zeroed log rows.
         Draws the chunk's random numbers: call once per chunk, in order."""
-        from slungcli.sim.rk4 import Flight
+        from slungcli.sim.rk4 import FlightChunk
 
         n = max(end - start, 0)
         if self.constant_wind:
@@ -232,5 +232,5 @@ class FlightInputs:
             sensor_noise = self.sensor_rng.standard_normal((updates, N_SENSOR_NOISE))
         else:
             sensor_noise = np.zeros((0, N_SENSOR_NOISE))
-        return Flight(self.fp, self.pc, wind, turbulence, sensor_noise, self.work, self.ring,
+        return FlightChunk(self.fp, self.pc, wind, turbulence, sensor_noise, self.work, self.ring,
                       np.zeros((n_log, N_FLIGHT_LOG)))

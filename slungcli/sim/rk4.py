@@ -154,7 +154,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             tolerances: np.ndarray, carry: np.ndarray, log_x: np.ndarray, log_u: np.ndarray,
             log_ref: np.ndarray, log_phase: np.ndarray, log_tension: np.ndarray,
             log_extremes: np.ndarray, events: np.ndarray, step: Step | None = None,
-            flight: Flight | None = None) -> None:
+            flight: FlightChunk | None = None) -> None:
     """Steps step_start..step_end-1 of the closed loop (and the final sample at n_steps).
 
     mode MODE_TABLE: ref_table has one row per step (or a single row held throughout);
@@ -169,7 +169,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
     step (a `Step`) integrates each period: default RK4 (`rk4_step`), as the C kernel does; the
     reference integrator (sim/dop853.py) passes its DOP853 one, so that both run this one loop.
 
-    flight (a `Flight`, issue 10): rotors, drag, wind, the hybrid cable, sensors and the
+    flight (a `FlightChunk`, issue 10): rotors, drag, wind, the hybrid cable, sensors and the
     controller's own rate and model (sim/flight.py's layouts; x then has 29 numbers). None: the
     paper's plant, exactly as before.
     """
@@ -328,7 +328,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             break
 
 
-class Flight:
+class FlightChunk:
     """The real-flight inputs and state of a run (sim/flight.py's layouts), as `rk4_run` and its
     C twin take them: the flight parameters fp, the controller's parameters pc, the wind of the
     mean and the gusts (rows per step, or one row held), unit normals for the turbulence (3) and
@@ -377,7 +377,7 @@ def flight_rk4_stepper() -> FlightStep:
 
 
 def _flight_inputs(i: int, x: np.ndarray, ref: np.ndarray, p: np.ndarray, dt: float,
-                   fl: Flight, wind: np.ndarray, noise_row0: int) -> None:
+                   fl: FlightChunk, wind: np.ndarray, noise_row0: int) -> None:
     """At the start of step i: the air velocity at both bodies (held over the step), the delay
     ring, and at an update the measurement, the controller and the rotor commands (held)."""
     fp, work = fl.fp, fl.work
@@ -430,7 +430,7 @@ def _flight_inputs(i: int, x: np.ndarray, ref: np.ndarray, p: np.ndarray, dt: fl
 
 
 def _flight_window(row: np.ndarray, first: bool, x: np.ndarray, dt: float, slack: int,
-                   started: int, fl: Flight) -> None:
+                   started: int, fl: FlightChunk) -> None:
     """This step into the sample's flight sums and maxima (reset at the window's first step)."""
     work = fl.work
     speed_max = max(x[25], x[26], x[27], x[28])
@@ -456,7 +456,7 @@ def _flight_window(row: np.ndarray, first: bool, x: np.ndarray, dt: float, slack
 
 
 def _flight_sample(row: np.ndarray, x: np.ndarray, wind: np.ndarray, thrust: float,
-                   tau_x: float, tau_y: float, tau_z: float, fl: Flight) -> None:
+                   tau_x: float, tau_y: float, tau_z: float, fl: FlightChunk) -> None:
     """A logged sample's flight columns (L_*): the values at the sample's step."""
     work = fl.work
     slack = work[W_SLACK] != 0.0
@@ -482,7 +482,7 @@ def _flight_sample(row: np.ndarray, x: np.ndarray, wind: np.ndarray, thrust: flo
         row[L_MEAS_ATTITUDE.start + j] = work[W_MEASURED.start + 12 + j]
 
 
-def _flight_after_step(i: int, x: np.ndarray, p: np.ndarray, fl: Flight, events: np.ndarray,
+def _flight_after_step(i: int, x: np.ndarray, p: np.ndarray, fl: FlightChunk, events: np.ndarray,
                        carry: np.ndarray, stop_on_load_above: bool) -> int:
     """After step i: the constraints restored (taut) or the line between the bodies (slack),
     and a snap where the slack cable has reached its length with the bodies separating; then
