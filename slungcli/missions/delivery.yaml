@@ -3,7 +3,7 @@
 # (rooftops, trees) to a drop point 67 m away, and holds the parcel there. Every feature of the
 # real-flight model is on: rotors with motor lag and limits, drag, a steady wind with MIL-F-8785C
 # moderate turbulence, noisy and late sensors, a 250 Hz controller, the hybrid cable, the ground.
-# Where each number comes from is said next to it (REALISM.md is the project's page of facts).
+# Where each number comes from is said next to it, with its source.
 name: delivery
 description: 1 kg parcel on a 2 m tether, 650 mm quadrotor, 5 m/s crosswind, moderate turbulence
 vehicle:
@@ -35,7 +35,7 @@ vehicle:
     # a 13-inch rotor spins up more slowly than RotorPy's 0.5 kg hummingbird (5 ms): about 30 ms
     time_constant_s: 0.03
   drag:
-    # RotorPy's body drag form (REALISM.md): c = 1/2 rho C_d A with a frontal area of about
+    # RotorPy's body drag form (D = -|v_a| diag(c) v_a): c = 1/2 rho C_d A with a frontal area of about
     # 0.055 m^2 (body, battery, legs, arms) and C_d 1.2: 0.040; seen from above about twice that
     quad_coefficients: [0.04, 0.04, 0.08]
     # a box: C_d 1.05 (a cube face-on, Hoerner); A = 0.032 m^2, the mean of the box's three face
@@ -69,13 +69,15 @@ environment:
   ground_altitude_m: 0.0       # the parcel touching the ground ends the run as crashed
   wind:
     mean_mps: [-3.0, 4.0, 0.0] # 5 m/s (Beaufort 3) across the route, from the south-east
-    # MIL-F-8785C moderate: W20 = 30 kt, sigma_u = sigma_v = 2.8 m/s and sigma_w = 1.5 m/s at
-    # 20 m, L_u = 100 m (REALISM.md "Wind"): gusts to 10-15 m/s over the flight
+    # MIL-F-8785C moderate (W20 = 30 kt, low-altitude forms at the vehicle's height h): over
+    # the 20 m rooftops sigma_u = sigma_v = 2.8 m/s, sigma_w = 1.5 m/s, L_u = L_v = 116 m;
+    # near the pad and the drop point (h = 2-4 m) sigma_u = 3.0 m/s and L_u = 23-30 m. With the
+    # mean wind, the air reaches 10.2-15.6 m/s over the flight (seeds 0-19)
     turbulence: {model: dryden, intensity: moderate}
 sensors:
   # GNSS-RTK and an IMU/EKF, with a tether-angle sensor: centimetre position, a few cm/s of
-  # velocity, half a degree of cable angle, 0.1 deg of attitude; 10 ms of latency (REALISM.md:
-  # 5-10 ms for motion capture, the same order for a fused RTK solution)
+  # velocity, half a degree of cable angle, 0.1 deg of attitude; 10 ms of latency (5-10 ms for
+  # motion capture, the same order for a fused RTK solution)
   position_noise_m: 0.01
   velocity_noise_mps: 0.03
   cable_direction_noise_rad: 0.01
@@ -88,21 +90,22 @@ sim:
   log_rate_hz: 100
   seed: 1
 criteria:
-  # each limit holds for seeds 0-19 (the worst of those runs in brackets; the shipped seed 1 is
-  # the gustiest of them: gusts to 15.5 m/s)
-  swing.peak_deg: {max: 45}          # the parcel's wind-blown swing (34.7 deg)
-  swing.residual_deg: {max: 30}      # still swinging in the gusts over the drop point (23 deg)
+  # each limit holds for seeds 0-19 (`vary: {sim.seed: {values: [0, ..., 19]}}`; the worst of
+  # those runs in brackets, as this model gives them; the gustiest is seed 19, air to 15.6 m/s;
+  # the shipped seed 1 reaches 12.4 m/s)
+  swing.peak_deg: {max: 45}          # the parcel's wind-blown swing (26.1 deg)
+  swing.residual_deg: {max: 30}      # still swinging in the gusts over the drop point (17.4 deg)
   # the turbulence keeps the swing going, so its envelope's slope over the hold is noise
-  # (-0.22 .. +0.16 1/s); the default (> 0 fails) would fail half the seeds. The loop's own
+  # (-0.26 .. +0.12 1/s); the default (> 0 fails) would fail a third of the seeds. The loop's own
   # stability is still gated by the default stability.max_real_part_1ps limit
   swing.growth_rate_1ps: {max: 0.5}
-  tracking.path_rms_m: {max: 2.0}    # no integrator against the drag: metres, not centimetres (1.55 m)
-  tracking.final_m: {max: 1.5}       # the parcel is lowered within 1.5 m of the spot (1.07 m)
-  tension.min_n: {min: 4.9}          # the tether stays taut with half the static 9.81 N (8.0 N)
-  tension.max_n: {max: 14.7}         # at most 1.5 times the static tension (12.1 N)
+  tracking.path_rms_m: {max: 2.0}    # no integrator against the drag: decimetres (0.95 m)
+  tracking.final_m: {max: 1.5}       # the parcel is lowered within 1.5 m of the spot (1.04 m)
+  tension.min_n: {min: 4.9}          # the tether stays taut with half the static 9.81 N (8.1 N)
+  tension.max_n: {max: 14.7}         # at most 1.5 times the static tension (12.4 N)
   cable.slack_count: {max: 0}        # never slack (0)
-  attitude.max_tilt_deg: {max: 40}   # (31 deg)
-  thrust.max_to_hover: {max: 1.6}    # a fifth of the 1.98 thrust-to-weight kept in reserve (1.30)
-  motors.saturation_time_s: {max: 0.5}   # the rotors keep authority (seeds 0-7: never cut)
+  attitude.max_tilt_deg: {max: 40}   # (20.7 deg)
+  thrust.max_to_hover: {max: 1.6}    # a fifth of the 1.98 thrust-to-weight kept in reserve (1.35)
+  motors.saturation_time_s: {max: 0.5}   # the rotors keep authority (never cut)
   motors.max_speed_fraction: {max: 0.95}  # (0.83 of 628 rad/s)
   sensors.max_estimate_error_m: {max: 0.2}  # noise plus 10 ms of delay at 5 m/s (0.096 m)

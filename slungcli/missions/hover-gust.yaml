@@ -1,6 +1,6 @@
 # Hovering through a gust: the delivery quadrotor (missions/delivery.yaml, same vehicle, parcel,
 # tether, sensors and 250 Hz controller) holds its 1 kg parcel 10 m up in still air when a
-# 1-cosine gust of 8 m/s sweeps past (REALISM.md "Wind": w = (peak / 2)(1 - cos(2 pi (t - t0) / d))).
+# 1-cosine gust of 8 m/s sweeps past (the 1-cosine discrete gust of MIL-F-8785C: w = (peak / 2)(1 - cos(2 pi (t - t0) / d))).
 # The gust pushes the quadrotor (its drag, 0.04 * 8^2 = 2.6 N at the peak) and the parcel (1/2 rho
 # C_d A v^2 = 1.3 N, a quasi-static swing of atan(1.3 / 9.8) = 7.6 deg); the point is the swing it
 # leaves and how fast the controller damps it. No turbulence and no mean wind, so that the decay

@@ -5,7 +5,7 @@
 # 1/2 rho C_d A / m_l = 0.236 1/m, is seven times the quadrotor's c_z / m_q = 0.035 1/m, so the
 # two fall apart, the tether's tension would go negative and the hybrid cable goes slack.
 # When the quadrotor brakes, the parcel falls on until the tether is straight again and it snaps
-# taut: an inelastic impulse along the tether (REALISM.md, RotorTM's jump map) that loses
+# taut: an inelastic impulse along the tether (RotorTM's jump map) that loses
 # (1/2) m_q m_l / (m_q + m_l) (n . dv)^2 of kinetic energy. Then the loop settles the parcel.
 # A steeper or longer drop is a different story: a 14 m drop at 7.5 m/s^2 diverges (the
 # quadrotor, asking for almost no thrust, tilts after the noisy direction of its small force
