@@ -9,6 +9,7 @@ them by run index.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -69,9 +70,40 @@ def _pooled(pool: ProcessPoolExecutor, work: list[list[Task]], window: int
 def _stop(pool: ProcessPoolExecutor) -> None:
     """Stop the pool now: cancel what has not started, end the worker processes it made."""
     processes = list(getattr(pool, "_processes", {}).values())
+    # shutdown() forgets its queues: keep them, to release them below
+    queues = [getattr(pool, name, None) for name in ("_call_queue", "_result_queue")]
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
             process.terminate()
     for process in processes:
         process.join(timeout=5)
+    # The workers are gone: let the pool's manager thread see it and close its queues, so that
+    # their semaphores are released here. Left open, the CLI's os._exit skips their finalizers
+    # and the resource tracker warns of "leaked semaphore objects" after the one line Ctrl-C
+    # prints.
+    pool.shutdown(wait=True)
+    _release_queues([q for q in queues if q is not None])
+
+
+def _release_queues(queues: list[Any]) -> None:
+    """Close a pool's call and result queues and release their locks and semaphores now
+    (each unlinked and unregistered from the resource tracker, as the interpreter's exit would
+    do), whatever references still hold them. Only these: another pool of the process is left
+    alone."""
+    import multiprocessing.util as mp_util
+
+    locks = []
+    for queue in queues:
+        locks += [getattr(queue, attr, None) for attr in ("_rlock", "_wlock", "_sem")]
+        with contextlib.suppress(Exception):
+            queue.close()
+        if hasattr(queue, "join_thread"):
+            with contextlib.suppress(Exception):
+                queue.join_thread()
+    ours = {id(lock) for lock in locks if lock is not None}
+    registry = getattr(mp_util, "_finalizer_registry", {})
+    for finalizer in list(registry.values()):
+        ref = getattr(finalizer, "_weakref", None)
+        if ref is not None and id(ref()) in ours:
+            finalizer()  # SemLock._cleanup: sem_unlink and unregister
