@@ -17,7 +17,8 @@ REPO = Path(__file__).resolve().parents[1]
 def test_ctrl_c_of_a_parallel_sweep_prints_one_line(tmp_path: Path) -> None:
     sweep = tmp_path / "s.yaml"
     values = ", ".join(str(3000 + k) for k in range(12))
-    sweep.write_text(f"scenario: 3\nmethod: grid\nvary:\n  sim.duration_s: {{values: [{values}]}}\n")
+    sweep.write_text("scenario: 3\nmethod: grid\nvary:\n"
+                     f"  sim.duration_s: {{values: [{values}]}}\n")
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(
         [sys.executable, "-c", "from slungcli.cli import entry; entry()", "sweep", str(sweep),
