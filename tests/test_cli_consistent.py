@@ -114,3 +114,40 @@ def test_one_name_per_thing() -> None:
             if stale.search(line):
                 found.append(f"{path.relative_to(root)}:{k}: {line.strip()}")
     assert found == []
+
+
+COMMANDS = ("plan", "check", "sim", "analyze", "mission", "layout", "export", "sweep")
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_has_one_placeholder_style(call_slung, command: str) -> None:
+    """Issue 17 D: upper-case placeholders everywhere (`--duration S`, `-j N`, `[MISSION]`),
+    none of typer's `<float>` / `[mission]` beside them."""
+    import re
+
+    code, out, err = call_slung(command, "--help")
+    assert code == 0, err
+    assert not re.search(r"<[a-z][a-z ]*>", out), out  # typer's <float>, <path>, <int range>
+    usage = next(line for line in out.splitlines() if line.startswith("Usage:"))
+    for arg in re.findall(r"[\[{]([^\]}]+)[\]}]", usage.split("[OPTIONS]", 1)[-1]):
+        assert arg[0].isupper(), usage
+    for line in out.splitlines():
+        match = re.match(r"^  (?:-\w, )?--[\w-]+ (\S+)\s", line)
+        if match:
+            word = match[1]
+            assert word[0].isupper() or "|" in word, line
+
+
+def test_quiet_on_every_command_that_says_what_it_wrote(call_slung, s2_log: Path,
+                                                        tmp_path: Path) -> None:
+    from slungcli.mission import scenario_path
+
+    runs = [("plan", scenario_path(3), "-o", tmp_path / "p.csv"),
+            ("analyze", s2_log, "--plots", tmp_path / "plots"),
+            ("export", s2_log, "-o", tmp_path / "e.csv"),
+            ("layout", "-o", tmp_path / "l.json")]
+    for args in runs:
+        code, _, err = call_slung(*args)
+        assert code in (0, 1) and "wrote" in err, (args, err)
+        code, _, err = call_slung(*args, "-q")
+        assert code in (0, 1) and "wrote" not in err, (args, err)

@@ -82,6 +82,39 @@ def _on_sigterm(signum, frame) -> None:
     raise Terminated()
 
 
+# One style of placeholder in every --help (click's: upper case), for what a declaration
+# leaves to typer's defaults (`<int>`, `<path>`, `[mission]`): by the value's type
+_METAVARS = {"integer": "N", "int": "N", "integer range": "N", "int range": "N",
+             "float": "NUMBER", "float range": "NUMBER", "str": "TEXT", "string": "TEXT",
+             "text": "TEXT"}
+# where the name says more than the type: the unit or the kind of file (as --from S, --json FILE)
+_NAMED = {"duration": "S", "dt": "S", "residual_window": "S", "swing_threshold": "DEG",
+          "tolerance": "M", "rate": "HZ", "speed": "X", "port": "PORT", "host": "HOST",
+          "integrator": "rk4|dop853", "topics": "TOPICS", "output": "FILE", "plot": "FILE.png",
+          "runs": "LOG.mcap...", "log": "LOG.mcap", "scenario": "N"}
+
+
+def command():
+    """The click command of `app`, each option's and argument's placeholder in one style."""
+    import typer.main
+
+    group = typer.main.get_command(app)
+    for sub in getattr(group, "commands", {}).values():
+        for param in sub.params:
+            if getattr(param, "is_flag", False) or param.metavar is not None:
+                continue
+            if param.name in _NAMED:
+                param.metavar = _NAMED[param.name]
+                continue
+            if param.param_type_name == "argument":
+                param.metavar = param.name.upper()
+                continue
+            kind = str(getattr(param.type, "name", "")).lower()
+            param.metavar = ("PATH" if "PATH" in type(param.type).__name__.upper()
+                             else _METAVARS.get(kind, kind.upper() or "VALUE"))
+    return group
+
+
 def main() -> None:
     """Run the app: every outcome is an exit code; bad input is one line on stderr.
 
@@ -111,7 +144,7 @@ def main() -> None:
         with warnings.catch_warnings():
             if os.environ.get("SLUNG_DEBUG") != "1":
                 warnings.simplefilter("ignore")
-            code = app(prog_name="slung", standalone_mode=False)
+            code = command()(prog_name="slung", standalone_mode=False)
     except BadInputError as exc:
         _pending_warnings.clear()
         stderr(f"slung: error: {exc}")

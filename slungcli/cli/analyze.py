@@ -11,7 +11,16 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import EXIT_FAILED, app, check_folder, console, fail, stderr, write_atomic
+from slungcli.cli.common import (
+    EXIT_FAILED,
+    QuietOpt,
+    app,
+    check_folder,
+    console,
+    fail,
+    stderr,
+    write_atomic,
+)
 
 # ---------------------------------------------------------------------------------------------
 # slung analyze
@@ -65,6 +74,7 @@ def analyze(
     list_metrics: Annotated[bool, typer.Option(
         "--list-metrics", help="Print every metric name with its unit and meaning, and exit.")
     ] = False,
+    quiet: QuietOpt = False,
 ) -> None:
     """Swing decay, cable tension, thrust, tracking error of a run; pass/fail against limits.
 
@@ -201,7 +211,7 @@ def analyze(
                   for r, label in zip(results, labels, strict=True)]
         write_atomic(junit, junit_report(suites).encode())
     if plots is not None:
-        _write_plots(plots, results, labels)
+        _write_plots(plots, results, labels, quiet)
     if not all(r[5].passed for r in results):
         raise typer.Exit(EXIT_FAILED)
 
@@ -213,7 +223,7 @@ def _sample_window(window: dict, record) -> dict:
             "end_s": float(t[-1]) if t.shape[0] else None}
 
 
-def _write_plots(folder: Path, results: list, labels: list[str]) -> None:
+def _write_plots(folder: Path, results: list, labels: list[str], quiet: bool = False) -> None:
     """Every figure drawn in memory first, then written as a set (all or nothing)."""
     from slungcli.analysis.figures.compare import render_comparison_plots
     from slungcli.analysis.figures.run import render_plots
@@ -236,7 +246,8 @@ def _write_plots(folder: Path, results: list, labels: list[str]) -> None:
         where = f" ({exc.filename})" if exc.filename else ""
         fail(f"{folder}: cannot write the figures: {exc.strerror or exc}{where}; "
              "no figure written")
-    stderr(f"wrote {len(written)} figures to {folder}")
+    if not quiet:
+        stderr(f"wrote {len(written)} figures to {folder}")
 
 
 def _labels(paths: list[Path]) -> list[str]:

@@ -244,3 +244,6 @@ MissionArg = Annotated[Path | None, typer.Argument(
 ScenarioOpt = Annotated[int | None, typer.Option(
     "--scenario", "-s", help="Use the paper's scenario N (1, 2 or 3) shipped with slung.",
     show_default=False)]
+QuietOpt = Annotated[bool, typer.Option(
+    "--quiet", "-q", help="No progress or 'wrote ...' lines on stderr (warnings and errors still "
+    "go there).")]

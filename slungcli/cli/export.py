@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import app, check_folder, fail, stderr, write_atomic
+from slungcli.cli.common import QuietOpt, app, check_folder, fail, stderr, write_atomic
 
 # ---------------------------------------------------------------------------------------------
 # slung export
@@ -24,6 +24,7 @@ def export(
     topics: Annotated[str | None, typer.Option(
         help="Comma-separated topics to export, e.g. /load,/cable (default: every sample "
         "topic; not /scene, /tf or /events).", show_default=False)] = None,
+    quiet: QuietOpt = False,
 ) -> None:
     """Write a log's samples as a table: one row per sample time, one column per field.
 
@@ -69,4 +70,5 @@ def export(
         data = formats.to_csv_bytes(columns)
     write_atomic(output, data)
     rows = len(columns["time_s"])
-    stderr(f"wrote {output} ({rows} rows, {len(columns)} columns, {len(data) / 1e6:.2f} MB)")
+    if not quiet:
+        stderr(f"wrote {output} ({rows} rows, {len(columns)} columns, {len(data) / 1e6:.2f} MB)")

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import app, check_folder, fail, stderr, write_atomic
+from slungcli.cli.common import QuietOpt, app, check_folder, fail, stderr, write_atomic
 
 # ---------------------------------------------------------------------------------------------
 # slung layout
@@ -23,6 +23,7 @@ def layout(
     output: Annotated[str, typer.Option(
         "--output", "-o", help="Layout file to write (.json), or - for stdout.",
         metavar="FILE.json")] = "slung-layout.json",
+    quiet: QuietOpt = False,
 ) -> None:
     """Write a Foxglove / Lichtblick layout for slung's logs: 3D view, plots, events.
 
@@ -60,4 +61,5 @@ def layout(
         sys.stdout.write(text)
         return
     write_atomic(out, text.encode())
-    stderr(f"wrote {out} (in Foxglove or Lichtblick: Layouts -> Import from file)")
+    if not quiet:
+        stderr(f"wrote {out} (in Foxglove or Lichtblick: Layouts -> Import from file)")

@@ -13,6 +13,7 @@ import typer
 
 from slungcli.cli.common import (
     MissionArg,
+    QuietOpt,
     ScenarioOpt,
     app,
     check_folder,
@@ -54,6 +55,7 @@ def plan(
         show_default=False)] = None,
     plot: Annotated[Path | None, typer.Option(
         help="Draw the 3D path and the time profiles to this PNG.", show_default=False)] = None,
+    quiet: QuietOpt = False,
 ) -> None:
     """Plan the load's reference: spline through the safety altitudes, timed (paper Sec. IV).
 
@@ -99,5 +101,5 @@ def plan(
         console().print(plan_report.plan_table(m, summary))
     for path, data in files:
         write_atomic(path, data)
-        if not as_json:
+        if not as_json and not quiet:
             stderr(f"wrote {path}")
