@@ -10,6 +10,8 @@ state and the reference's first row); the limit is the rotors' 4 k w_max^2, or, 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from slungcli.mission import Mission
@@ -18,8 +20,10 @@ from slungcli.planning.reference import HoverReference, WaypointsReference
 NO_ROTORS_LIMIT_TO_HOVER = 5.0  # thrust over hover a vehicle without rotors is taken to give
 
 
-def first_reference_row(mission: Mission) -> tuple[np.ndarray, str]:
-    """The reference at t = 0 (position, velocity, acceleration: 9) and the key that sets it."""
+def first_reference_row(mission: Mission, traj: Any = None) -> tuple[np.ndarray, str]:
+    """The reference at t = 0 (position, velocity, acceleration: 9) and the key that sets it;
+    `traj`: the path's planned trajectory when the caller has it (a run's set-up: a sweep plans
+    one path once), else it is planned here."""
     ref = mission.reference
     row = np.zeros(9)
     if isinstance(ref, HoverReference):
@@ -28,14 +32,16 @@ def first_reference_row(mission: Mission) -> tuple[np.ndarray, str]:
     if isinstance(ref, WaypointsReference):
         row[:3] = ref.waypoints_m[0]
         return row, "reference.waypoints_m[0]"
-    from slungcli.planning.path import plan_path
+    if traj is None:
+        from slungcli.planning.path import plan_path
 
-    p, v, a = plan_path(ref, mission.vehicle).evaluate(np.array([0.0]))
+        traj = plan_path(ref, mission.vehicle)
+    p, v, a = traj.evaluate(np.array([0.0]))
     row[:3], row[3:6], row[6:9] = p[0], v[0], a[0]
     return row, "reference.start_m"
 
 
-def first_thrust_n(mission: Mission) -> tuple[float, float, str]:
+def first_thrust_n(mission: Mission, traj: Any = None) -> tuple[float, float, str]:
     """(the thrust the controller asks at t = 0, the most the vehicle gives, what that is), N."""
     from slungcli.sim.control import N_CONTROL
     from slungcli.sim.kernel import control
@@ -45,7 +51,7 @@ def first_thrust_n(mission: Mission) -> tuple[float, float, str]:
     x, _ = initial_state_vector(ini.load_position_m, ini.load_velocity_mps, ini.cable_direction,
                                 ini.cable_angular_velocity_radps, ini.attitude,
                                 ini.body_rate_radps)
-    row, _ = first_reference_row(mission)
+    row, _ = first_reference_row(mission, traj)
     u = np.zeros(N_CONTROL)
     control(x, row, parameters(mission.vehicle, mission.controller).vector, u)
     vehicle = mission.vehicle
@@ -56,15 +62,14 @@ def first_thrust_n(mission: Mission) -> tuple[float, float, str]:
             f"{NO_ROTORS_LIMIT_TO_HOVER:g} x hover, no rotors in the mission")
 
 
-def first_command_warning(mission: Mission) -> str | None:
+def first_command_warning(mission: Mission, traj: Any = None) -> str | None:
     """A warning when the first command exceeds what the vehicle can give, naming the key to
     change; None when it does not."""
-    thrust, limit, what = first_thrust_n(mission)
+    thrust, limit, what = first_thrust_n(mission, traj)
     if not thrust > limit:
         return None
-    _, key = first_reference_row(mission)
+    row, key = first_reference_row(mission, traj)
     ini = np.asarray(mission.initial_state.load_position_m, dtype=float)
-    row, _ = first_reference_row(mission)
     step = float(np.linalg.norm(row[:3] - ini))
     fix = ("start the path at the load (reference.start_m) or move initial_state.load_position_m"
            if key == "reference.start_m" else

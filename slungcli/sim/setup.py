@@ -180,7 +180,7 @@ class _Setup:
             self.events.append(Event(0.0, "warning", msg, "reference"))
         from slungcli.sim.first_command import first_command_warning
 
-        msg = first_command_warning(mission)
+        msg = first_command_warning(mission, self.traj)
         if msg is not None:  # a step the loop cannot fly: said before it diverges
             self.warnings.append(msg)
             self.events.append(Event(0.0, "warning", msg, "command"))
