@@ -70,8 +70,9 @@ def _pooled(pool: ProcessPoolExecutor, work: list[list[Task]], window: int
 def _stop(pool: ProcessPoolExecutor) -> None:
     """Stop the pool now: cancel what has not started, end the worker processes it made."""
     processes = list(getattr(pool, "_processes", {}).values())
-    # shutdown() forgets its queues: keep them, to release them below
+    # shutdown() forgets its queues and its manager thread: keep them, to release them below
     queues = [getattr(pool, name, None) for name in ("_call_queue", "_result_queue")]
+    manager = getattr(pool, "_executor_manager_thread", None)
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         if process.is_alive():
@@ -83,6 +84,10 @@ def _stop(pool: ProcessPoolExecutor) -> None:
     # and the resource tracker warns of "leaked semaphore objects" after the one line Ctrl-C
     # prints.
     pool.shutdown(wait=True)
+    if manager is not None:
+        manager.join(timeout=10)  # it sees the workers gone, and stops using the queues
+        if manager.is_alive():
+            return  # still busy: its queues are not ours to close
     _release_queues([q for q in queues if q is not None])
 
 
