@@ -47,7 +47,7 @@ MCAP_READER = "log: mcap reader + mcap-protobuf-support, the same messages"
 
 def scenario3_record():
     from slungcli.mission import load_mission_file, scenario_path
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop as simulate
 
     mission = load_mission_file(scenario_path(3))
     text = Path(mission.source).read_text(encoding="utf-8")

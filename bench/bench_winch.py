@@ -1,7 +1,7 @@
 """Speed of the winch delivery (issue 19, "Speed"): `slung sim` of missions/winch-delivery.yaml
 against the same mission without `vehicle.winch`, `reference.delivery` and `environment.ground`
 (the same 90 s of flight with every other real-flight feature), measured in the same run,
-alternating, best of N each; then both in-process without the log (`closed_loop.simulate`).
+alternating, best of N each; then both in-process without the log (`closed_loop.run_loop`).
 Target: the delivery costs at most 1.3x.
 
     python bench/bench_winch.py [--quick]
@@ -71,7 +71,7 @@ def run(quick: bool = False) -> list[Figure]:
     print(f"  ratio    {ratio:.2f} (target <= {TARGET_RATIO})")
 
     import slungcli as slung
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop as simulate
 
     plain_m, winch_m = slung.load_mission(plain_file), slung.load_mission(DELIVERY)
     sp, _ = best_of(lambda: simulate(plain_m), 3 if quick else 5)

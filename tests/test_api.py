@@ -121,6 +121,11 @@ def test_load_mission_and_scenario_are_the_same_mission() -> None:
         slung.scenario(7)
 
 
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
 def test_with_values_is_the_file_with_those_values(tmp_path: Path) -> None:
     """The same mission as a file with the values edited (an independent route: YAML text)."""
     m = slung.scenario(3)
@@ -133,7 +138,10 @@ def test_with_values_is_the_file_with_those_values(tmp_path: Path) -> None:
     assert m2.vehicle.load_mass_kg == 0.3 and m2.controller.kp == (-1.75, -1.75, -5.0)
     assert m2.digest() == slung.load_mission(edited).digest()
     assert m.vehicle.load_mass_kg == 0.146  # the original is unchanged
-    assert m2.yaml_text == m.yaml_text  # the log stores the file as given, as `slung sim` does
+    # the log stores the mission flown (issue 17 A.2): the changed one, which loads as m2
+    assert m2.yaml_text != m.yaml_text
+    assert slung.load_mission(_write(tmp_path / "again.yaml", m2.yaml_text)).digest() == \
+        m2.digest()
     limited = m.with_values({"criteria.swing.peak_deg.max": 10})
     assert limited.criteria["swing.peak_deg"] == {"max": 10}
 
@@ -185,8 +193,11 @@ def test_plan_of_a_path_samples_the_timed_spline() -> None:
     p_minus, _, _ = traj.sample(t - h)
     _, v_mid, _ = traj.sample(t)
     assert np.allclose((p_plus - p_minus) / (2 * h), v_mid, atol=1e-6)
-    scalar = traj.sample(10.0)
-    assert all(x.shape == (1, 3) for x in scalar)
+    scalar = traj.sample(10.0)  # issue 17 D: a number in, one vector out (numpy's rule)
+    assert all(x.shape == (3,) for x in scalar)
+    assert all(np.array_equal(x, y[0]) for x, y in zip(scalar, traj.sample([10.0]),
+                                                       strict=True))
+    assert all(x.shape == (3,) for x in slung.plan(slung.scenario(1)).sample(2.0))
     assert traj.summary.max_speed_mps == pytest.approx(np.linalg.norm(
         traj.sample(np.linspace(0, traj.duration_s, 20001))[1], axis=1).max(), rel=1e-3)
 
@@ -209,7 +220,7 @@ def test_check_is_slung_check(call_slung) -> None:
     code, out, _ = call_slung("check", "--scenario", "3", "--json")
     doc = json.loads(out)
     assert stab.stable is doc["stable"] is (code == 0)
-    assert stab.max_real_part_1ps == doc["max_real_part_per_s"]
+    assert stab.max_real_part_1ps == doc["max_real_part_1ps"]
     assert stab.max_real_part_1ps == max(stab.eigenvalues.real)
     assert stab.swing_frequency_radps == doc["swing_mode"]["frequency_radps"]
     assert stab.swing_damping_ratio == doc["swing_mode"]["damping_ratio"]
@@ -371,7 +382,7 @@ def test_analyze_is_slung_analyze(call_slung, scenario2_log) -> None:
     assert result.passed is entry["passed"] is (code == 0)
     assert [r.name for r in result.results] == [c["name"] for c in entry["criteria"]]
     assert [f.message for f in result.failures] == [
-        c["message"] for c in entry["criteria"] if not c["passed"]]
+        c["message"] for c in entry["criteria"] if c["result"] == "fail"]
     code, out, _ = call_slung("analyze", scenario2_log)
     assert result.verdict in out.splitlines()  # the verdict line, as printed
     assert result.to_dict()["metrics"] == entry["metrics"]
@@ -396,7 +407,7 @@ def test_analyze_criteria_and_window_are_the_cli_options(call_slung, scenario2_l
                               "--max", f"swing.peak_deg={limit!r}")
     entry = json.loads(out)["runs"][0]
     assert code == 1 and not entry["passed"]
-    cli_failures = [c for c in entry["criteria"] if not c["passed"]]
+    cli_failures = [c for c in entry["criteria"] if c["result"] == "fail"]
     assert [c["name"] for c in cli_failures] == ["swing.peak_deg"]
     assert cli_failures[0]["value"] == peak
     # the window: --from / --to
@@ -423,3 +434,20 @@ def test_bad_criteria_raise_criteria_error(scenario2_log, criteria, says) -> Non
 def test_a_bad_window_raises_value_error(scenario2_log, window) -> None:
     with pytest.raises(ValueError, match="window"):
         slung.analyze(scenario2_log, window=window)
+
+
+def test_run_metadata_is_typed(tmp_path: Path) -> None:
+    """Issue 17 D: Run.metadata holds floats, ints, bools and lists, not the log's text."""
+    m = slung.scenario(1).with_values({"sim.duration_s": 0.3, "sim.seed": 7})
+    for run in (slung.simulate(m), slung.read_log(slung.simulate(m).write(tmp_path / "r.mcap"))):
+        md = run.metadata
+        assert md["dt_s"] == 0.001 and isinstance(md["dt_s"], float)
+        assert md["duration_s"] == 0.3 and isinstance(md["log_rate_hz"], float)
+        assert md["seed"] == 7 and type(md["seed"]) is int
+        assert md["stability_stable"] is True
+        assert isinstance(md["stability_max_real_part_1ps"], float)
+        assert isinstance(md["warnings"], list) and all(isinstance(w, str)
+                                                        for w in md["warnings"])
+        assert md["warnings"] == list(run.warnings)
+        assert md["status"] == "ok" and md["mission_name"] == "scenario-1"
+        assert isinstance(md["mission_sha256"], str)

@@ -35,7 +35,7 @@ def test_the_sorted_gust_wind_is_the_elementwise_one_to_the_bit() -> None:
 
 
 def test_a_flight_with_1000_overlapping_gusts_is_linear_in_the_gusts() -> None:
-    from slungcli.sim.closed_loop import simulate
+    from slungcli.sim.closed_loop import run_loop as simulate
 
     base = yaml.safe_load((SCENARIO_DIR / "hover-gust.yaml").read_text())
     base["sim"]["duration_s"] = 0.5

@@ -165,13 +165,13 @@ def test_sim_interrupted_after_the_rename_says_the_log_is_written(call_slung, tm
                                                                   monkeypatch) -> None:
     from slungcli.sim import closed_loop
 
-    real = closed_loop.simulate_to_file
+    real = closed_loop.run_loop_to_file
 
     def finished_then_signalled(*args, **kwargs):
         real(*args, **kwargs)
         raise cli_common.Terminated()  # SIGTERM right after the rename
 
-    monkeypatch.setattr(closed_loop, "simulate_to_file", finished_then_signalled)
+    monkeypatch.setattr(closed_loop, "run_loop_to_file", finished_then_signalled)
     out = tmp_path / "race.mcap"
     out.write_bytes(b"an older log")
     code, _, err = call_slung("sim", "--scenario", "3", "--duration", "0.2", "-q", "-o", out)
@@ -184,7 +184,7 @@ def test_sim_interrupted_after_the_rename_says_the_log_is_written(call_slung, tm
     def signalled(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(closed_loop, "simulate_to_file", signalled)
+    monkeypatch.setattr(closed_loop, "run_loop_to_file", signalled)
     code, _, err = call_slung("sim", "--scenario", "3", "--duration", "0.2", "-q", "-o", out)
     assert code == 130 and f"{out} not written" in err
     assert out.read_bytes() == b"an older log"

@@ -66,7 +66,8 @@ def test_parse_criteria_mapping_form():
         {"tracking.waypoint_2_arrival_s": {"max": 30}})
 
 
-def test_unknown_metric_names_the_nearest_and_lists_the_valid_names():
+def test_unknown_metric_names_the_nearest_not_fifty():
+    """Issue 17 D: the nearest names (at most 3) and where the list is, not every name."""
     with pytest.raises(CriteriaError) as err:
         parse_criteria({"tracking.finl_m": {"max": 0.01}}, "limits.yaml")
     message = str(err.value)
@@ -74,9 +75,13 @@ def test_unknown_metric_names_the_nearest_and_lists_the_valid_names():
     assert "\n" not in message
     assert message.startswith("limits.yaml: unknown metric 'tracking.finl_m'")
     assert "did you mean 'tracking.final_m'?" in message
-    for m in METRICS:
-        assert m.name in message
-    assert "tracking.waypoint_<k>_arrival_s" in message
+    assert "slung analyze --list-metrics" in message
+    named = [m.name for m in METRICS if m.name in message]
+    assert 1 <= len(named) <= 3, named
+    assert len(message) < 250
+    with pytest.raises(CriteriaError) as err:
+        parse_criteria({"tracking.waypoint_2_arival_s": {"max": 1}}, "limits.yaml")
+    assert "did you mean 'tracking.waypoint_<k>_arrival_s'?" in str(err.value)
 
 
 @pytest.mark.parametrize(("data", "fragment"), [
@@ -217,17 +222,18 @@ def test_a_missing_or_unknown_status_fails(status, words):
 # ---------------------------------------------------------------------------------------------
 # Default limits: unstable at hover or a growing swing fails unless the criteria say otherwise
 
-STABLE = {"stability.max_real_part_1ps": -0.087, "swing.growth_rate_1ps": -0.3}
+STABLE = {"stability.max_real_part_1ps": -0.087, "swing.growth_rate_1ps": -0.3,
+          "reference.completed": True}
 
 
 def test_defaults_pass_a_stable_decaying_run_and_appear_in_the_verdict():
     v = evaluate(STABLE, {}, META)
     assert v.passed
     assert [r.name for r in v.results] == [STATUS_CRITERION, "stability.max_real_part_1ps",
-                                           "swing.growth_rate_1ps"]
+                                           "swing.growth_rate_1ps", "reference.completed"]
     assert all(r.source == "default" for r in v.results[1:])
-    assert verdict_line(v) == ("PASS: run status ok, stable at hover, swing not growing; no "
-                               "limits set")
+    assert verdict_line(v) == ("PASS: run status ok, stable at hover, swing not growing, "
+                               "reference completed; no limits set")
     # the limits: check's margin (stability.STABLE_MARGIN) and zero growth
     from slungcli.sim.stability import STABLE_MARGIN
 
@@ -240,6 +246,7 @@ def test_defaults_pass_a_stable_decaying_run_and_appear_in_the_verdict():
     ("stability.max_real_part_1ps", 0.0215, "unstable at hover fails"),
     ("stability.max_real_part_1ps", -1e-8, "unstable at hover fails"),  # check: not stable
     ("swing.growth_rate_1ps", 0.0059, "the swing grows fails"),
+    ("reference.completed", False, "the run ends before its reference does fails"),
 ])
 def test_unstable_or_growing_fails_without_criteria(metric, value, words):
     v = evaluate({**STABLE, metric: value}, {}, META)
@@ -247,7 +254,7 @@ def test_unstable_or_growing_fails_without_criteria(metric, value, words):
     [failure] = v.failures
     assert failure.name == metric and words in failure.message
     assert f"a limit on {metric} in the criteria replaces this one" in failure.message
-    assert verdict_line(v).startswith(f"FAIL: 1 of 3 criteria failed: {metric} = ")
+    assert verdict_line(v).startswith(f"FAIL: 1 of 4 criteria failed: {metric} = ")
 
 
 def test_a_limit_of_its_own_replaces_the_default_whole():
@@ -282,6 +289,39 @@ def test_defaults_are_not_applied_to_undefined_metrics():
                     parse_criteria({"swing.growth_rate_1ps": {"max": 0.0}}), META,
                     reasons=reasons)
     assert not user.passed and "0 swing peaks above the noise floor" in user.failures[0].message
+
+
+def test_a_default_not_applied_is_skipped_not_met():
+    """Issue 17 A.4: `swing.growth_rate_1ps n/a (default: n/a)` is SKIP in the table, not counted
+    among the criteria met, `<skipped/>` in JUnit and `skipped` in JSON."""
+    metrics = {**METRICS_OK, "stability.max_real_part_1ps": -0.5, "swing.growth_rate_1ps": None,
+               "reference.completed": True}
+    c = parse_criteria({"tracking.final_m": {"max": 0.01}})
+    v = evaluate(metrics, c, META)
+    assert v.passed and not v.failures
+    growth = next(r for r in v.results if r.name == "swing.growth_rate_1ps")
+    assert growth.skipped and not growth.passed and growth.outcome == "skipped"
+    assert [r.name for r in v.skipped] == ["swing.growth_rate_1ps"]
+    line = verdict_line(v)
+    assert line.startswith("PASS: all 4 criteria met, 1 skipped"), line
+    assert "swing.growth_rate_1ps n/a" in line
+    row = next(x for x in render(render_report(metrics, v, META)).splitlines()
+               if "swing.growth_rate_1ps" in x)
+    assert "SKIP" in row and "PASS" not in row
+    case = next(c for c in ET.fromstring(junit_xml(v, META).encode()).iter("testcase")
+                if c.get("name") == "swing.growth_rate_1ps")
+    assert case.find("skipped") is not None and case.find("failure") is None
+    root = ET.fromstring(junit_xml(v, META).encode())
+    assert root.get("skipped") == "1" and root.find("testsuite").get("skipped") == "1"
+    doc = run_document(metrics, c, v, META)
+    entry = next(e for e in doc["criteria"] if e["name"] == "swing.growth_rate_1ps")
+    assert entry["result"] == "skipped" and entry["skipped"] is True
+    assert entry["passed"] is None  # neither met nor failed
+    assert next(e for e in doc["criteria"] if e["name"] == "tracking.final_m")["result"] == "pass"
+    # a skipped default does not rescue a failing run, nor hide among its failures
+    bad = evaluate({**metrics, "tracking.final_m": 0.5}, c, META)
+    assert not bad.passed and [r.name for r in bad.failures] == ["tracking.final_m"]
+    assert verdict_line(bad).startswith("FAIL: 1 of 4 criteria failed, 1 skipped")
 
 
 def test_a_none_metric_fails_with_the_reason_computed_for_the_run():

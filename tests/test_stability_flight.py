@@ -18,7 +18,7 @@ import pytest
 
 from slungcli.mission import HoverReference, InitialState, load_mission_file, scenario_path
 from slungcli.mission.types import ControllerModel, Rotors, Sensors
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop
 from slungcli.sim.stability import check_hover
 
 DT = 0.001  # scenario 3's step
@@ -129,7 +129,7 @@ def test_slow_controller_or_long_delay_destabilises_and_the_simulator_agrees(
         report = check_hover(m)
         assert report.stable is stable, steps
         assert report.flight.discrete
-        record = simulate(m).record
+        record = run_loop(m).record
         slope = envelope_slope(record, 4.0, 12.0)
         assert (slope < 0) is stable
         assert slope == pytest.approx(report.max_real_part, abs=0.01)
@@ -150,7 +150,7 @@ def test_delay_not_a_whole_number_of_periods(scenario3) -> None:
     attitude = [md.eigenvalue for md in report.modes
                 if 15 < md.eigenvalue.imag < 40 and md.swing_share < 0.05]
     assert len(attitude) == 2  # roll and pitch
-    poles = prony_rates(simulate(m).record.body_rate_radps[:, 0], 1000.0, 16)
+    poles = prony_rates(run_loop(m).record.body_rate_radps[:, 0], 1000.0, 16)
     measured = poles[np.argmin(np.abs(poles - attitude[0]))]
     assert abs(measured - attitude[0]) < 0.01 * abs(attitude[0])
 
@@ -173,7 +173,7 @@ def test_mass_error_gives_the_analytic_altitude_offset(scenario3, model) -> None
     report = check_hover(mission)
     assert report.stable
     np.testing.assert_allclose(report.flight.offset_m, [0.0, 0.0, e_z], atol=1e-9)
-    record = simulate(mission).record
+    record = run_loop(mission).record
     np.testing.assert_allclose(record.load_position_m[-1], [0.0, 0.0, 1.0 + e_z], atol=1e-6)
 
 
@@ -210,7 +210,7 @@ def test_swing_mode_with_motor_lag_matches_a_simulated_free_decay(scenario3) -> 
     report = check_hover(m)
     assert report.stable and report.flight.discrete and report.flight.control_every == 4
     swing = report.swing_mode.eigenvalue
-    result = simulate(m)
+    result = run_loop(m)
     assert result.status == "ok"
     poles = prony_rates(result.record.cable_direction[:, 0], 100.0, 16)
     measured = poles[np.argmin(np.abs(poles - swing))]
@@ -279,3 +279,37 @@ def test_slung_check_slow_controller_is_unstable(call_slung, write_mission) -> N
     code, out, err = call_slung("check", write_mission(flight_text("  rate_hz: 10\n")))
     assert code == 1, err
     assert "UNSTABLE" in out and "discrete time at 10 Hz" in out
+
+
+def test_slung_check_of_a_vehicle_that_cannot_hover_is_not_flyable(call_slung,
+                                                                    write_mission) -> None:
+    """Issue 17 A.5: rotors that give less than the weight have no hover to linearise about:
+    NOT FLYABLE with the thrust-to-weight, exit 1, and no modes (no eigenvalue table, no swing
+    mode), in text and JSON."""
+    # 4 k w_max^2 / ((m_q + m_l) g) with k = 1e-5, m = 1.146 kg: w_max for a ratio of 0.894
+    w_max = (0.894 * 1.146 * 9.81 / 4e-5) ** 0.5
+    text = flight_text().replace("max_speed_radps: 1500", f"max_speed_radps: {w_max:.6f}")
+    path = write_mission(text)
+    code, out, err = call_slung("check", path)
+    assert code == 1, err
+    assert "NOT FLYABLE: the rotors cannot carry the hover (thrust-to-weight 0.894)" in out
+    assert "UNSTABLE" not in out and "swing mode" not in out and "eigenvalue" not in out
+    assert "cannot lift the vehicle" in err  # the mission's own warning, still said
+    code, out, err = call_slung("check", path, "--json")
+    assert code == 1, err
+    doc = json.loads(out)
+    assert doc["flyable"] is False and doc["stable"] is False
+    assert doc["thrust_to_weight"] == pytest.approx(0.894, abs=1e-6)
+    assert doc["eigenvalues"] == [] and doc["swing_mode"] is None
+    # a vehicle that can: flyable, with its modes
+    code, out, err = call_slung("check", write_mission(flight_text(), "ok.yaml"), "--json")
+    assert code == 0 and json.loads(out)["flyable"] is True
+
+
+def test_check_json_names_the_real_part_as_everywhere_else(call_slung) -> None:
+    """Issue 17 D: one name per quantity: `stability.max_real_part_1ps` in analyze and the log,
+    `max_real_part_1ps` in check --json (it said `max_real_part_per_s`)."""
+    code, out, err = call_slung("check", "--scenario", "3", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert "max_real_part_1ps" in doc and "max_real_part_per_s" not in doc

@@ -17,7 +17,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from slungcli.sim import kernel
-from slungcli.sim.closed_loop import simulate
+from slungcli.sim.closed_loop import run_loop as simulate
 from slungcli.sim.flight import (
     FP_DRAG,
     FP_FRICTION,
@@ -370,7 +370,7 @@ def test_compiled_and_pure_python_kernels_agree_bit_for_bit_on_a_delivery(tmp_pa
         from slungcli.sim import kernel
         from tests.test_flight_physics import _array_fields
         from tests.test_winch_physics import _everything_delivered
-        from slungcli.sim.closed_loop import simulate
+        from slungcli.sim.closed_loop import run_loop as simulate
         assert not kernel.COMPILED
         result = simulate(_everything_delivered())
         arrays = dict(_array_fields(result.record))

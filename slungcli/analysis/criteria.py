@@ -18,7 +18,8 @@ A criteria file holds that mapping, or the same mapping under a single top-level
 (so a mission's section can be pasted as is). `--max NAME=VALUE` and `--min NAME=VALUE` set one
 bound each. Merge rule, bound by bound: command line over file over mission (a `--max` replaces
 the mission's max of that metric and keeps its min). Anything else is a `CriteriaError`: an
-unknown metric name (the message names the nearest one and lists the valid names), a limit key
+unknown metric name (the message names the nearest few and points to
+`slung analyze --list-metrics`), a limit key
 other than min / max, a value that is not a finite number, min above max.
 
 Verdict: a criterion fails when its metric is outside the limits or is not defined for the run
@@ -28,12 +29,13 @@ Verdict: a criterion fails when its metric is outside the limits or is not defin
   `crashed` fail, and so does a log whose status is missing or unknown (nothing says the run
   completed).
 - The default limits `DEFAULT_LIMITS`: `stability.max_real_part_1ps <= -1e-7` (the hover
-  equilibrium is stable, with the margin `slung check` uses) and `swing.growth_rate_1ps <= 0`
-  (the swing envelope does not grow over the end of the run). A default is checked only when
-  its metric is defined (an old log without the stability result, or a swing without peaks,
-  passes it) and only when the criteria give no limit on that metric: any limit on
-  `stability.max_real_part_1ps` or `swing.growth_rate_1ps` (mission, --criteria or
-  --max/--min) replaces the default whole. That is how a mission relaxes it, e.g.
+  equilibrium is stable, with the margin `slung check` uses), `swing.growth_rate_1ps <= 0`
+  (the swing envelope does not grow over the end of the run) and `reference.completed` true
+  (the run did not end before its reference did: the path's end or the last waypoint).
+  A default is checked only when its metric is defined (an old log without the stability
+  result, or a swing without peaks, skips it) and only when the criteria give no limit on
+  that metric: any limit on one of these metrics (mission, --criteria or --max/--min)
+  replaces the default whole. That is how a mission relaxes it, e.g.
   `swing.growth_rate_1ps: {max: 0.05}` for a run that ends while the swing is still driven.
 """
 
@@ -45,7 +47,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
-from slungcli.analysis.metrics import METRICS, format_value, metric_info, metric_names
+from slungcli.analysis.metrics import (
+    BOOLEAN_METRICS,
+    format_value,
+    metric_info,
+    metric_names,
+)
 
 MetricValue = float | int | None
 STATUS_CRITERION = "run.status"
@@ -79,6 +86,10 @@ class Limit:
     def describe(self, unit: str = "") -> str:
         """'<= 0.01 m', '>= 1', '0.5 .. 2 s'."""
         u = f" {unit}" if unit else ""
+        if self.metric in BOOLEAN_METRICS:
+            lo = self.min if self.min is not None else 0.0
+            hi = self.max if self.max is not None else 1.0
+            return "true" if lo >= 1 else "false" if hi < 1 else "true or false"
         if self.min is not None and self.max is not None:
             return f"{format_value(self.min)} .. {format_value(self.max)}{u}"
         if self.max is not None:
@@ -100,22 +111,38 @@ DEFAULT_LIMITS: tuple[tuple[Limit, str], ...] = (
      "a delivery that never touches down"),
     (Limit("delivery.released", min=1.0, min_source=DEFAULT_SOURCE),
      "a delivery that never releases its load"),
+    # a run that ends before its reference does is not judged on a goal it never flew to
+    (Limit("reference.completed", min=1.0, min_source=DEFAULT_SOURCE),
+     "the run ends before its reference does"),
 )
 # defaults that are left out of the verdict (not reported as "not applied") where undefined
 QUIET_DEFAULTS = ("delivery.touched_down", "delivery.released")
 
 
-def _valid_names_text() -> str:
-    return ", ".join(metric_names())
+def nearest_metric_names(name: str, n: int = 3) -> list[str]:
+    """The metric names nearest `name` (the waypoint patterns among them), best first; a name
+    with a known prefix (`swing.`) and nothing near gets that group's first names."""
+    import difflib
+
+    names = list(metric_names())
+    close = difflib.get_close_matches(name, names, n=n, cutoff=0.6)
+    if not close:
+        prefix = name.split(".", 1)[0] + "."
+        close = [m for m in names if m.startswith(prefix)][:n] or difflib.get_close_matches(
+            name, names, n=n, cutoff=0.3)
+    return close
 
 
 def _unknown_metric(name: str, source: str) -> CriteriaError:
-    import difflib
-
-    close = difflib.get_close_matches(name, [m.name for m in METRICS], n=1, cutoff=0.6)
-    hint = f" (did you mean '{close[0]}'?)" if close else ""
-    return CriteriaError(f"{source}: unknown metric '{name}'{hint}; valid names: "
-                         f"{_valid_names_text()}")
+    # the nearest few, not the fifty names: `slung analyze --list-metrics` lists them all
+    close = nearest_metric_names(name)
+    if close and close[0] != name:
+        hint = f" (did you mean '{close[0]}'?" + (
+            f" nearest also: {', '.join(close[1:])})" if len(close) > 1 else ")")
+    else:
+        hint = ""
+    return CriteriaError(f"{source}: unknown metric '{name}'{hint}; `slung analyze "
+                         f"--list-metrics` names every metric")
 
 
 def _limit_value(raw: Any, where: str) -> float:

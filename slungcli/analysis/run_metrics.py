@@ -14,6 +14,9 @@ import numpy as np
 from slungcli.analysis.delivery import delivery_metrics
 from slungcli.analysis.flight import flight_metrics
 from slungcli.analysis.loads import (
+    applied_thrust_range_n,
+    command_thrust_max_n,
+    command_torque_peak_nm,
     hover_thrust_n,
     inverted_time_s,
     static_tension_n,
@@ -32,16 +35,22 @@ from slungcli.analysis.swing import (
     swing_peak_deg,
     swing_settling_time_s,
 )
-from slungcli.analysis.tracking import path_tracking_m, position_error_norm_m, waypoint_results
+from slungcli.analysis.tracking import (
+    final_error_m,
+    path_tracking_m,
+    position_error_norm_m,
+    reference_completed,
+    waypoint_results,
+)
 from slungcli.log.record import RunRecord
 
 # ---------------------------------------------------------------------------------------------
 # Everything
 
 
-def _clean(value: Any) -> float | int | None:
-    if value is None:
-        return None
+def _clean(value: Any) -> float | int | bool | None:
+    if value is None or isinstance(value, bool):
+        return value
     if isinstance(value, int | np.integer) and not isinstance(value, bool):
         return int(value)
     value = float(value)
@@ -151,9 +160,12 @@ def analyze_record(record: RunRecord, params: AnalysisParams | None = None) -> R
         out["tension.max_n"] = float(np.max(record.extreme("tension_max_n")))
         out["tension.mean_n"] = time_mean(t, tension)
         out["tension.slack_time_s"], out["tension.slack_count"] = tension_slack(record)
-        out["thrust.min_n"] = float(np.min(record.extreme("thrust_min_n")))
-        out["thrust.max_n"] = float(np.max(record.extreme("thrust_max_n")))
+        # the thrust and torque the vehicle gets (the rotors' output when it has them), and
+        # the command (the /control fields and their per-step extremes): one quantity each
+        out["thrust.min_n"], out["thrust.max_n"] = applied_thrust_range_n(record)
+        out["thrust.command_max_n"] = command_thrust_max_n(record)
         out["torque.peak_nm"] = torque_peak_nm(record)
+        out["torque.command_peak_nm"] = command_torque_peak_nm(record)
         out["attitude.max_tilt_deg"] = float(np.max(record.extreme("tilt_max_deg")))
         out["attitude.inverted_time_s"] = inverted_time_s(record)
         out["speed.load_max_mps"] = float(np.max(record.extreme("load_speed_max_mps")))
@@ -174,7 +186,11 @@ def analyze_record(record: RunRecord, params: AnalysisParams | None = None) -> R
     if n:
         out["tracking.rms_m"] = time_rms(t, e)
         out["tracking.max_m"] = float(np.max(e))
-        out["tracking.final_m"] = float(e[-1])
+        out["tracking.final_m"] = final_error_m(record, p.final_point_m, e)
+        completed, why = reference_completed(record, p)
+        out["reference.completed"] = completed
+        if why:
+            reasons["reference.completed"] = why
     out["tracking.settling_time_s"] = settling_time_s(t, e, p.tracking_tolerance_m)
     if n and out["tracking.settling_time_s"] is None:
         reasons["tracking.settling_time_s"] = (

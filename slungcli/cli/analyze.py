@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import EXIT_FAILED, app, console, fail, stderr
+from slungcli.cli.common import EXIT_FAILED, QuietOpt, app, console, fail, stderr
 from slungcli.cli.figformat import FormatOpt, figure_formats
 
 DECAY_METRICS = ("swing.damping_ratio", "swing.log_decrement", "swing.decay_rate_1ps")
@@ -74,6 +74,7 @@ def analyze(
     list_metrics: Annotated[bool, typer.Option(
         "--list-metrics", help="Print every metric name with its unit and meaning, and exit.")
     ] = False,
+    quiet: QuietOpt = False,
 ) -> None:
     """Swing decay, cable tension, thrust, tracking error of a run; pass/fail against limits.
 
@@ -225,7 +226,7 @@ def analyze(
     if text is not None and json_out == "-":
         sys.stdout.write(text)
     if rendered is not None:
-        _write_plots(plots, rendered)
+        _write_plots(plots, rendered, quiet)
     if not all(r[5].passed for r in results):
         raise typer.Exit(EXIT_FAILED)
 
@@ -255,7 +256,7 @@ def _render_plots(folder: Path, results: list, labels: list[str],
         fail(f"{folder}: cannot draw the figures: {exc}")
 
 
-def _write_plots(folder: Path, rendered) -> None:
+def _write_plots(folder: Path, rendered, quiet: bool = False) -> None:
     """The figures drawn, written as a set (all or nothing)."""
     from slungcli.analysis.figures.style import write_figure_set
 
@@ -265,7 +266,8 @@ def _write_plots(folder: Path, rendered) -> None:
         where = f" ({exc.filename})" if exc.filename else ""
         fail(f"{folder}: cannot write the figures: {exc.strerror or exc}{where}; "
              "no figure written")
-    stderr(f"wrote {len(written)} figures to {folder}")
+    if not quiet:
+        stderr(f"wrote {len(written)} figures to {folder}")
 
 
 def _labels(paths: list[Path]) -> list[str]:

@@ -18,6 +18,7 @@ from slungcli.cli.common import (
     flush_warnings,
     load_mission,
     stderr,
+    warn_first_command,
 )
 from slungcli.cli.outputs import write_atomic
 from slungcli.cli.textsafe import safe_markup
@@ -44,7 +45,8 @@ def check(
 ) -> None:
     """Linearise the closed loop at hover about the final point: eigenvalues, swing mode, verdict.
 
-    Exit 0 when every mode is stable, 1 when any is not.
+    Exit 0 when every mode is stable, 1 when any is not, or when the rotors cannot carry the
+    hover at all (NOT FLYABLE: no modes).
     """
     m = load_mission(mission, scenario)
     if along_path or samples is not None or plot is not None:
@@ -53,6 +55,9 @@ def check(
     from slungcli.sim import stability
     from slungcli.sim.stability_flight import HoverCheckError
 
+    ratio = stability.thrust_to_weight(m)
+    if ratio is not None and ratio < 1.0:
+        _not_flyable(m, ratio, as_json)
     try:
         report = stability.check_hover(m)
         # a delivery (issue 19): also at the bottom of the lowering, the longest cable
@@ -61,15 +66,18 @@ def check(
                    else None)
     except HoverCheckError as exc:  # no equilibrium, a delay too long to model: the key
         fail(f"{m.source}: {exc}")
+    # stable about the final point says nothing of the step to it: a first command the
+    # vehicle cannot give is said too
+    warn_first_command(m)
     flush_warnings()  # the mission's warnings before the result
     stable = report.stable and (lowered is None or lowered.stable)
     verdict = "STABLE" if stable else "UNSTABLE"
     swing = report.swing_mode
     if as_json:
         doc = {
-            "mission": m.name, "stable": report.stable,
+            "mission": m.name, "stable": report.stable, "flyable": True,
             "hover_point_m": report.hover_point_m.tolist(),
-            "max_real_part_per_s": report.max_real_part,
+            "max_real_part_1ps": report.max_real_part,
             "eigenvalues": [[v.real, v.imag] for v in report.eigenvalues],
             "swing_mode": {"eigenvalue": [swing.eigenvalue.real, swing.eigenvalue.imag],
                            "frequency_radps": swing.frequency_radps,
@@ -132,6 +140,20 @@ def check(
                       f"{largest:+.4g} 1/s)")
     if not stable:
         raise typer.Exit(EXIT_FAILED)
+
+
+def _not_flyable(m, ratio: float, as_json: bool) -> None:
+    """No hover to linearise about: the rotors at full speed give less than the weight. A
+    linearisation at the clipped commands would print modes of a vehicle that falls."""
+    flush_warnings()
+    if as_json:
+        print(json.dumps({"mission": m.name, "stable": False, "flyable": False,
+                          "thrust_to_weight": ratio, "max_real_part_1ps": None,
+                          "eigenvalues": [], "swing_mode": None}, indent=2, allow_nan=False))
+    else:
+        console().print(f"verdict: [bold]NOT FLYABLE[/bold]: the rotors cannot carry the hover "
+                        f"(thrust-to-weight {ratio:.3g})")
+    raise typer.Exit(EXIT_FAILED)
 
 
 def _flight_lines(report, m) -> list[str]:

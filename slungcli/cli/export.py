@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import app, fail, stderr
+from slungcli.cli.common import QuietOpt, app, fail, stderr
 from slungcli.cli.outputs import check_output, write_atomic
 
 # ---------------------------------------------------------------------------------------------
@@ -28,6 +28,7 @@ def export(
     fields: Annotated[bool, typer.Option(
         "--fields", help="Print the table of logged fields (name, unit, kind, feature, "
         "description) and exit.")] = False,
+    quiet: QuietOpt = False,
 ) -> None:
     """Write a log's samples as a table: one row per sample time, one column per field.
 
@@ -80,4 +81,5 @@ def export(
         data = formats.to_csv_bytes(columns)
     write_atomic(output, data, "-o")
     rows = len(columns["time_s"])
-    stderr(f"wrote {output} ({rows} rows, {len(columns)} columns, {len(data) / 1e6:.2f} MB)")
+    if not quiet:
+        stderr(f"wrote {output} ({rows} rows, {len(columns)} columns, {len(data) / 1e6:.2f} MB)")

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from slungcli.cli.common import app, fail, stderr
+from slungcli.cli.common import QuietOpt, app, fail, stderr
 from slungcli.cli.outputs import check_output, check_stdout, write_atomic
 
 # ---------------------------------------------------------------------------------------------
@@ -24,6 +24,7 @@ def layout(
     output: Annotated[str, typer.Option(
         "--output", "-o", help="Layout file to write (.json), or - for stdout.",
         metavar="FILE.json")] = "slung-layout.json",
+    quiet: QuietOpt = False,
 ) -> None:
     """Write a Foxglove / Lichtblick layout for slung's logs: 3D view, plots, events.
 
@@ -58,4 +59,5 @@ def layout(
         sys.stdout.write(text)
         return
     write_atomic(out, text.encode(), "-o")
-    stderr(f"wrote {out} (in Foxglove or Lichtblick: Layouts -> Import from file)")
+    if not quiet:
+        stderr(f"wrote {out} (in Foxglove or Lichtblick: Layouts -> Import from file)")

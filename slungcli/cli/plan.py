@@ -13,6 +13,7 @@ import typer
 
 from slungcli.cli.common import (
     MissionArg,
+    QuietOpt,
     ScenarioOpt,
     app,
     console,
@@ -20,6 +21,7 @@ from slungcli.cli.common import (
     flush_warnings,
     load_mission,
     stderr,
+    warn_first_command,
 )
 from slungcli.cli.figformat import FormatOpt, figure_formats
 from slungcli.cli.outputs import check_output, write_atomic
@@ -74,6 +76,7 @@ def plan(
     jobs: Annotated[int | None, typer.Option(
         "-j", "--jobs", help="--fastest: worker processes [default: 2, or 1 on one core].",
         show_default=False)] = None,
+    quiet: QuietOpt = False,
 ) -> None:
     """Plan the load's reference: spline through the safety altitudes, timed (paper Sec. IV).
 
@@ -122,6 +125,7 @@ def plan(
     from slungcli.planning.summary import plan_mission
 
     summary = plan_mission(m)
+    warn_first_command(m)
     # render everything first, so a failure leaves no file and prints no half result
     files = []
     if output is not None:
@@ -139,5 +143,5 @@ def plan(
         console().print(plan_report.plan_table(m, summary))
     for path, data in files:
         write_atomic(path, data, "-o" if path == output else "--plot")
-        if not as_json:
+        if not as_json and not quiet:
             stderr(f"wrote {path}")

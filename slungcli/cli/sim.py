@@ -4,7 +4,6 @@ keys, a re-run from a log's mission, the progress bar, --live).
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -22,48 +21,24 @@ from slungcli.cli.common import (
     flush_warnings,
     interrupted,
     load_mission,
+    mission_from_log,
     stderr,
+    warn_first_command,
     warn_mission,
 )
 from slungcli.cli.textsafe import safe_markup, safe_stem
 
 if TYPE_CHECKING:
-    from slungcli.mission import Mission
+    pass
 
 
 # ---------------------------------------------------------------------------------------------
 # slung sim
 
 
-def _mission_from_log(path: Path) -> tuple[Mission, str]:
-    """The resolved mission and the YAML text stored in a log written by `slung sim`."""
-    from slungcli.log.reader_summary import read_text_attachment
-    from slungcli.log.schemas import LogError
-    from slungcli.mission import MissionError, mission_from_stored
-
-    if not path.is_file():
-        fail(f"{path}: no such file" if not path.exists() else f"{path}: not a regular file")
-    try:
-        with path.open("rb") as handle:
-            resolved = read_text_attachment(handle, "mission.json")
-            handle.seek(0)
-            text = read_text_attachment(handle, "mission.yaml")
-    except LogError as exc:
-        fail(f"{path}: {exc}")
-    except OSError as exc:
-        fail(f"{path}: cannot read: {exc.strerror}")
-    try:
-        m = mission_from_stored(json.loads(resolved), f"{path} (stored mission)")
-    except (MissionError, ValueError) as exc:
-        fail(str(exc) if isinstance(exc, MissionError)
-             else f"{path}: attachment mission.json is not valid JSON: {exc}")
-    warn_mission(m)
-    return m, text
-
-
 # the sim options that override a mission key, with the flag the user typed
 SIM_FLAGS = {"duration_s": "--duration", "dt_s": "--dt", "log_rate_hz": "--log-rate",
-             "integrator": "--integrator"}
+             "integrator": "--integrator", "seed": "--seed"}
 
 
 def _typed(overrides: dict[str, object], *keys: str) -> str:
@@ -188,6 +163,9 @@ def sim(
         help="rk4 (fixed step, the control held over each step) or dop853 (the reference: "
         "the same held control, integrated to high accuracy between control updates).",
         show_default=False)] = None,
+    seed: Annotated[int | None, typer.Option(
+        help="Seed of every random source: turbulence, sensor noise (overrides sim.seed; "
+        "stored in the log).", show_default=False, metavar="N")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar and no summary; "
                                         "warnings still go to stderr.")] = False,
     live: Annotated[bool, typer.Option(
@@ -209,7 +187,7 @@ def sim(
 
     wall_start = time.perf_counter()
     if mission is not None and mission.suffix.lower() == ".mcap" and scenario is None:
-        m, text = _mission_from_log(mission)
+        m, text = mission_from_log(mission)
     else:
         m = load_mission(mission, scenario)
         from slungcli.mission import read_mission_file
@@ -218,13 +196,21 @@ def sim(
     from slungcli.mission import MissionError, mission_from_dict
 
     overrides = {"duration_s": duration, "dt_s": dt, "log_rate_hz": log_rate,
-                 "integrator": integrator}
+                 "integrator": integrator, "seed": seed}
     if any(v is not None for v in overrides.values()):
-        data = m.to_dict()
-        data["sim"].update({k: v for k, v in overrides.items() if v is not None})
-        _check_overridden_ratio(overrides, data["sim"])
+        from slungcli.mission.overrides import changed_yaml
+
+        # the file as given, changed: a default derived from an overridden key follows it
+        data = m.given_data()
+        given = {k: v for k, v in overrides.items() if v is not None}
+        if not isinstance(data.get("sim"), dict):
+            data["sim"] = {}
+        data["sim"].update(given)
+        _check_overridden_ratio(overrides, {**m.to_dict()["sim"], **data["sim"]})
         try:
             m = mission_from_dict(data, m.source)
+            # the log's mission.yaml is the mission flown, not the file before the flags
+            text = changed_yaml(data, {f"sim.{k}": v for k, v in given.items()})
         except MissionError as exc:
             key = exc.key.removeprefix("sim.")
             if overrides.get(key) is not None:
@@ -246,7 +232,7 @@ def sim(
     # The hover check (the log's stability metadata) before anything is said: a mission it
     # cannot be made for is bad input, one line; the run is given the same report again.
     from slungcli.sim import setup as sim_setup
-    from slungcli.sim.closed_loop import simulate_to_file
+    from slungcli.sim.closed_loop import run_loop_to_file
     from slungcli.sim.stability_flight import HoverCheckError
 
     with sim_setup.reusing_hover_checks():
@@ -257,13 +243,14 @@ def sim(
     # Every input checked: say what the mission warns of now, the rest after the run. What
     # is printed is `slung.Run.warnings` (api.runs.warnings_of: the mission's own, then the
     # run's), in that order; the mission's warnings, queued as it was loaded, are among them.
+    warn_first_command(m)
     early = list(_pending_warnings)
     flush_warnings()
 
     def run(progress=None):  # the log is written as the run goes (memory bounded)
         try:
             with sim_setup.reusing_hover_checks():  # the report made above
-                return simulate_to_file(m, out, progress=progress, mission_yaml=text)
+                return run_loop_to_file(m, out, progress=progress, mission_yaml=text)
         except OSError as exc:
             fail(f"{out}: cannot write: {exc.strerror or exc}")
         except HoverCheckError as exc:  # the hover check the log's metadata holds

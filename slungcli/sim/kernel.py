@@ -114,7 +114,7 @@ def _shape(name: str, a: Any, dtype: type, shape: tuple[int | None, ...]) -> np.
 def rk4_run(x, p, dt, step_start, step_end, n_steps, log_every, mode, ref_table, tolerances,
             carry, log_x, log_u, log_ref, log_phase, log_tension, log_extremes, events,
             flight=None) -> None:
-    """simulate.rk4_run, compiled; falls back to the Python source. Every integer and shape is
+    """rk4.rk4_run, compiled; falls back to the Python source. Every integer and shape is
     checked first (ValueError), so that the C loop can index without bounds checks."""
     _check_rk4_run(x, p, dt, step_start, step_end, n_steps, log_every, mode, ref_table,
                    tolerances, carry, log_x, log_u, log_ref, log_phase, log_tension, log_extremes,
@@ -169,7 +169,7 @@ def _check_rk4_run(x, p, dt, step_start, step_end, n_steps, log_every, mode, ref
     _shape("log_tension", log_tension, np.float64, (n_log,))
     _shape("log_extremes", log_extremes, np.float64, (n_log, _N_EXTREMES))
     max_events = _shape("events", events, np.float64, (None, 3)).shape[0]
-    # carry: waypoint, slack, inverted, logged, events, status, step, above (simulate.C_*)
+    # carry: waypoint, slack, inverted, logged, events, status, step, above (rk4.C_*)
     logged = _int("carry[logged]", carry[3], 0, n_log)
     _int("carry[waypoint]", carry[0], 0, n_ref)
     _int("carry[events]", carry[4], 0, max_events)

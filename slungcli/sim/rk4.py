@@ -156,7 +156,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             tolerances: np.ndarray, carry: np.ndarray, log_x: np.ndarray, log_u: np.ndarray,
             log_ref: np.ndarray, log_phase: np.ndarray, log_tension: np.ndarray,
             log_extremes: np.ndarray, events: np.ndarray, step: Step | None = None,
-            flight: Flight | None = None) -> None:
+            flight: FlightChunk | None = None) -> None:
     """Steps step_start..step_end-1 of the closed loop (and the final sample at n_steps).
 
     mode MODE_TABLE: ref_table has one row per step (or a single row held throughout);
@@ -171,7 +171,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
     step (a `Step`) integrates each period: default RK4 (`rk4_step`), as the C kernel does; the
     reference integrator (sim/dop853.py) passes its DOP853 one, so that both run this one loop.
 
-    flight (a `Flight`, issue 10): rotors, drag, wind, the hybrid cable, sensors and the
+    flight (a `FlightChunk`, issue 10): rotors, drag, wind, the hybrid cable, sensors and the
     controller's own rate and model (sim/flight.py's layouts; x then has 29 numbers). None: the
     paper's plant, exactly as before.
     """
@@ -256,7 +256,10 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             carry[C_ABOVE] = above
         n_row = carry[C_LOGGED]
         if n_row * log_every <= n_steps:  # steps after the last sample belong to no sample
-            torque2 = tau_x * tau_x + tau_y * tau_y + tau_z * tau_z
+            # the extremes of the logged command (u: /control's thrust and torque), one
+            # quantity per field; with rotors the plant gets their output (/motors) instead
+            cmd_thrust = u[6]
+            torque2 = u[7] * u[7] + u[8] * u[8] + u[9] * u[9]
             cos_tilt = 1.0 - 2.0 * (x[13] * x[13] + x[14] * x[14])
             down = -x[8]
             load2 = x[3] * x[3] + x[4] * x[4] + x[5] * x[5]
@@ -273,7 +276,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             first = i == 0 or (i - 1) % log_every == 0
             if first:
                 e[X_TENSION_MIN], e[X_TENSION_MAX] = tension, tension
-                e[X_THRUST_MIN], e[X_THRUST_MAX] = thrust, thrust
+                e[X_THRUST_MIN], e[X_THRUST_MAX] = cmd_thrust, cmd_thrust
                 e[X_TORQUE_MAX], e[X_TILT_MAX], e[X_SWING_MAX] = torque2, cos_tilt, down
                 e[X_LOAD_SPEED_MAX], e[X_QUAD_SPEED_MAX] = load2, quad2
             else:
@@ -281,10 +284,10 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
                     e[X_TENSION_MIN] = tension
                 if tension > e[X_TENSION_MAX]:
                     e[X_TENSION_MAX] = tension
-                if thrust < e[X_THRUST_MIN]:
-                    e[X_THRUST_MIN] = thrust
-                if thrust > e[X_THRUST_MAX]:
-                    e[X_THRUST_MAX] = thrust
+                if cmd_thrust < e[X_THRUST_MIN]:
+                    e[X_THRUST_MIN] = cmd_thrust
+                if cmd_thrust > e[X_THRUST_MAX]:
+                    e[X_THRUST_MAX] = cmd_thrust
                 if torque2 > e[X_TORQUE_MAX]:
                     e[X_TORQUE_MAX] = torque2
                 if cos_tilt < e[X_TILT_MAX]:
@@ -343,7 +346,7 @@ def rk4_run(x: np.ndarray, p: np.ndarray, dt: float, step_start: int, step_end: 
             break
 
 
-class Flight:
+class FlightChunk:
     """The real-flight inputs and state of a run (sim/flight.py's layouts), as `rk4_run` and its
     C twin take them: the flight parameters fp, the controller's parameters pc, the wind of the
     mean and the gusts (rows per step, or one row held), unit normals for the turbulence (3) and
@@ -393,7 +396,7 @@ def flight_rk4_stepper() -> FlightStep:
 
 
 def _flight_inputs(i: int, x: np.ndarray, ref: np.ndarray, p: np.ndarray, dt: float,
-                   fl: Flight, wind: np.ndarray, noise_row0: int) -> None:
+                   fl: FlightChunk, wind: np.ndarray, noise_row0: int) -> None:
     """At the start of step i: the air velocity at both bodies (held over the step), the delay
     ring, and at an update the measurement, the controller and the rotor commands (held)."""
     fp, work = fl.fp, fl.work
@@ -454,7 +457,7 @@ def _flight_inputs(i: int, x: np.ndarray, ref: np.ndarray, p: np.ndarray, dt: fl
 
 
 def _flight_window(row: np.ndarray, first: bool, x: np.ndarray, dt: float, slack: int,
-                   started: int, fl: Flight) -> None:
+                   started: int, fl: FlightChunk) -> None:
     """This step into the sample's flight sums and maxima (reset at the window's first step)."""
     work = fl.work
     speed_max = max(x[25], x[26], x[27], x[28])
@@ -480,7 +483,7 @@ def _flight_window(row: np.ndarray, first: bool, x: np.ndarray, dt: float, slack
 
 
 def _flight_sample(row: np.ndarray, x: np.ndarray, wind: np.ndarray, thrust: float,
-                   tau_x: float, tau_y: float, tau_z: float, fl: Flight) -> None:
+                   tau_x: float, tau_y: float, tau_z: float, fl: FlightChunk) -> None:
     """A logged sample's flight columns (L_*): the values at the sample's step."""
     work = fl.work
     slack = work[W_SLACK] != 0.0
@@ -508,8 +511,9 @@ def _flight_sample(row: np.ndarray, x: np.ndarray, wind: np.ndarray, thrust: flo
         winch_sample(row, x, work)
 
 
-def _flight_after_step(i: int, x: np.ndarray, p: np.ndarray, fl: Flight, events: np.ndarray,
-                       carry: np.ndarray, stop_on_load_above: bool, held: tuple) -> int:
+def _flight_after_step(i: int, x: np.ndarray, p: np.ndarray, fl: FlightChunk,
+                       events: np.ndarray, carry: np.ndarray, stop_on_load_above: bool,
+                       held: tuple) -> int:
     """After step i: the constraints restored (taut) or the line between the bodies (slack),
     and, where the slack cable has reached its length with the bodies separating, the step
     flown again with the snap at the contact (`snap_within_step`; held: the step's start x0,

@@ -154,7 +154,7 @@ def reference_table(mission: Mission, n_steps: int):
 
 
 class _Setup:
-    """Everything a run needs before its first step (shared by simulate and simulate_to_file)."""
+    """Everything a run needs before its first step (shared by run_loop and run_loop_to_file)."""
 
     def __init__(self, mission: Mission, extra_events: tuple[Event, ...] = ()) -> None:
         sim = mission.sim
@@ -189,6 +189,20 @@ class _Setup:
             from slungcli.sim.delivery import PHASE_NAMES
 
             self.phase_names = PHASE_NAMES
+        if self.traj is not None and self.traj.duration_s > sim.duration_s:
+            # a verdict on a path cut short would measure the error against a reference that
+            # stopped, not against the goal: said before flying, and stored in the log
+            msg = (f"sim.duration_s = {sim.duration_s:g} s ends before the path does "
+                   f"({self.traj.duration_s:.2f} s): the load does not reach reference.final_m, "
+                   f"and reference.completed will be false")
+            self.warnings.append(msg)
+            self.events.append(Event(0.0, "warning", msg, "reference"))
+        from slungcli.sim.first_command import first_command_warning
+
+        msg = first_command_warning(mission, self.traj)
+        if msg is not None:  # a step the loop cannot fly: said before it diverges
+            self.warnings.append(msg)
+            self.events.append(Event(0.0, "warning", msg, "command"))
         self.tolerances = np.zeros(3)
         if isinstance(mission.reference, WaypointsReference):
             self.tolerances[T_ARRIVAL] = mission.reference.arrival_tolerance_m

@@ -439,7 +439,7 @@ def fly(mission: Mission, seed: int, metrics: Sequence[str]) -> tuple[str, dict]
 
     if seed != mission.sim.seed:
         mission = mission.with_values({"sim.seed": seed})
-    result = closed_loop.simulate(mission)
+    result = closed_loop.run_loop(mission)
     analysis = evaluate_record(result.record, "candidate")
     status = result.record.metadata.get("status", "unknown")
     return status, {name: analysis.metrics.get(name) for name in metrics}

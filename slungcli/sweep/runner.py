@@ -3,7 +3,7 @@ check), its metrics and verdict, one row of the results table.
 
 sim mode: `Mission.with_values` (the varied keys, `sim.seed`, the sweep's criteria as the
 mission's `criteria.<metric>.max|min`, so that `slung analyze` of the run's log gives the same
-verdict) -> `sim.closed_loop.simulate` in memory (no log unless asked) -> the record (the very
+verdict) -> `sim.closed_loop.run_loop` in memory (no log unless asked) -> the record (the very
 numbers its log would hold) -> `api.analyses.evaluate_record`, the code of `slung analyze`.
 
 check mode: `sim.stability.check_hover` only; the metrics `stability.*` and the verdict over
@@ -39,7 +39,10 @@ def tasks(spec: SweepSpec, only: set[int] | None = None) -> list[Task]:
     out = []
     for k, values in enumerate(sample_values(spec)):
         if only is None or k in only:
-            out.append(Task(k, run_seed(spec.seed, k), tuple(values.items())))
+            # a listed seed (vary: sim.seed) is the run's seed column, not a varied key too
+            seed = values.pop("sim.seed", None)
+            out.append(Task(k, run_seed(spec.seed, k) if seed is None else int(seed),
+                            tuple(values.items())))
     return out
 
 
@@ -48,7 +51,7 @@ def _criteria_values(spec: SweepSpec) -> dict[str, float]:
             for bound, v in limits.items()}
 
 
-def run_mission(spec: SweepSpec, task: Task) -> Mission:
+def task_mission(spec: SweepSpec, task: Task) -> Mission:
     """Run `task.index`'s mission, validated (MissionError naming the sweep file and the run)."""
     values = {**dict(task.values), "sim.seed": task.seed, **_criteria_values(spec)}
     try:
@@ -62,7 +65,7 @@ def run_mission(spec: SweepSpec, task: Task) -> Mission:
 def validate_all(spec: SweepSpec, all_tasks: list[Task]) -> None:
     """Validate every run's mission before anything runs (the first bad one raises)."""
     for task in all_tasks:
-        run_mission(spec, task)
+        task_mission(spec, task)
 
 
 def log_name(index: int, runs: int) -> str:
@@ -71,7 +74,7 @@ def log_name(index: int, runs: int) -> str:
 
 
 def _failed(results: Any) -> str:
-    return ";".join(r.name for r in results if not r.passed)
+    return ";".join(r.name for r in results if not r.passed and not r.skipped)
 
 
 def execute(spec: SweepSpec, task: Task, logs_dir: str | None = None) -> dict[str, Any]:
@@ -81,7 +84,7 @@ def execute(spec: SweepSpec, task: Task, logs_dir: str | None = None) -> dict[st
     start = time.perf_counter()
     row: dict[str, Any] = {"run": task.index, "seed": task.seed, **dict(task.values)}
     try:
-        mission = run_mission(spec, task)
+        mission = task_mission(spec, task)
         if spec.mode == "check":
             metrics, passed, failed, status = _check(mission)
         else:
@@ -101,7 +104,7 @@ def _sim(spec: SweepSpec, mission: Mission, task: Task, logs_dir: str | None):
     from slungcli.api.analyses import evaluate_record
     from slungcli.sim import closed_loop
 
-    result = closed_loop.simulate(mission, mission_yaml=mission.yaml_text)
+    result = closed_loop.run_loop(mission, mission_yaml=mission.yaml_text)
     if logs_dir is not None:
         from slungcli.log.atomic import atomic_output
         from slungcli.log.writer import encode_run
@@ -124,7 +127,7 @@ def check_metrics(mission: Mission) -> dict[str, float]:
 
 
 def run_criteria(mode: str, mission: Mission) -> dict[str, Any]:
-    """The criteria a run is judged by: its mission's (the sweep's merged in by `run_mission`);
+    """The criteria a run is judged by: its mission's (the sweep's merged in by `task_mission`);
     mode check judges only the metrics it computes."""
     from slungcli.analysis.criteria import criteria_from_mission
 
@@ -160,19 +163,19 @@ def rejudge(spec: SweepSpec, task: Task, row: dict[str, Any], where: str) -> dic
                                   or not isinstance(value, int | float)):
             raise ValueError(f"{where}, column {name}: {str(value)[:40]!r} is not a number: "
                              f"remove it or run without --resume")
-    verdict = evaluate(metrics, run_criteria(spec.mode, run_mission(spec, task)),
+    verdict = evaluate(metrics, run_criteria(spec.mode, task_mission(spec, task)),
                        {"status": str(row.get("status"))})
     return {**row, "passed": verdict.passed, "failed_criteria": _failed(verdict.results)}
 
 
 def write_run_log(spec: SweepSpec, index: int, path: str | Path) -> None:
     """`slung sweep FILE --run K -o PATH`: run K's full log, streamed (the bytes --logs writes:
-    `simulate_to_file` writes those of `encode_run(simulate(m).record)`)."""
+    `run_loop_to_file` writes those of `encode_run(run_loop(m).record)`)."""
     from slungcli.sim import closed_loop
 
     task = tasks(spec, only={index})[0]
-    mission = run_mission(spec, task)
-    closed_loop.simulate_to_file(mission, path, mission_yaml=mission.yaml_text)
+    mission = task_mission(spec, task)
+    closed_loop.run_loop_to_file(mission, path, mission_yaml=mission.yaml_text)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from slungcli.sweep.runner import Task, rejudge, run_criteria, run_mission, tasks, validate_all
+from slungcli.sweep.runner import Task, rejudge, run_criteria, task_mission, tasks, validate_all
 from slungcli.sweep.spec import SweepSpec
 from slungcli.sweep.table import Partial, partial_path, read_partial, read_table, write_table
 
@@ -45,7 +45,7 @@ def run_sweep(spec: SweepSpec, output: Path, jobs: int = 1, dask: str | None = N
         source = partial_path(output)
         if kept is None:
             expected = {t.index: (t.seed, dict(t.values)) for t in every}
-            required = tuple(run_criteria(spec.mode, run_mission(spec, every[0]))) if every \
+            required = tuple(run_criteria(spec.mode, task_mission(spec, every[0]))) if every \
                 else ()
             kept = read_table(output, spec.keys, spec.digest, expected, required)
             source = output
