@@ -145,22 +145,18 @@ def test_times_that_jump_or_go_back_are_refused(data: bytes) -> None:
 
 
 @pytest.mark.parametrize("name", ["format2-scenario2", "format2-slack-snap"])
-def test_format_2_logs_are_read_through_the_plain_path(name: str, tmp_path: Path) -> None:
-    """A stored format-2 (JSON) log: read with a note, and its metrics are those the format-2
-    reader gave (the golden JSON written with it)."""
-    from slungcli import analyze
+def test_format_2_logs_are_read_through_the_plain_path(name: str) -> None:
+    """A stored format-2 (JSON) log: read with a note, and its run, written again in format 3
+    and read back, gives the same metrics (the plain path reads what the fast path would);
+    test_format_2_export_... checks the values against the old reader's export."""
+    from slungcli.api.analyses import evaluate_record
+    from slungcli.log.writer import encode_run
 
     notes: list[str] = []
     record = read_run((LOGS / f"{name}.mcap").open("rb"), notes=notes)
     assert record.n_samples == 151 and notes and "format-2" in notes[0]
-    golden = json.loads((LOGS / f"{name}.analyze.json").read_text())
-    metrics = analyze(LOGS / f"{name}.mcap").metrics
-    for key, value in golden["runs"][0]["metrics"].items():
-        got = metrics[key]
-        if value is None or got is None:
-            assert value == got, key
-        else:
-            assert got == pytest.approx(value, rel=1e-9, abs=1e-12), key
+    again = read_run(io.BytesIO(encode_run(record)))
+    assert evaluate_record(record, "2").metrics == evaluate_record(again, "3").metrics
 
 
 def test_format_2_export_has_the_columns_and_values_of_before() -> None:

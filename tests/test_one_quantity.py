@@ -66,7 +66,7 @@ def test_the_figures_draw_both_labelled(snap) -> None:
     m, r = snap
     fig = _torque_figure(r, "slack-snap")
     labels = _labels(fig)
-    assert {"tau x commanded", "tau x applied"} <= set(labels)
+    assert {"tau x, commanded", "tau x, applied (rotors)"} <= set(labels)
     assert "commanded and applied" in fig.texts[0].get_text() if fig.texts else \
         "commanded and applied" in fig._suptitle.get_text()
     plt.close(fig)

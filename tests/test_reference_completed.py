@@ -66,7 +66,7 @@ def test_a_path_cut_short_is_said_and_fails(call_slung, write_mission, tmp_path:
     assert criterion["result"] == "fail" and criterion["source"] == "default"
     assert "before its reference reached its end" in criterion["message"]
     # measured against the goal (final_m), not against the reference that stopped at 4 s
-    goal = np.linalg.norm(run.load_position[-1] - np.array(PATH["reference"]["final_m"]))
+    goal = np.linalg.norm(run.load_position_m[-1] - np.array(PATH["reference"]["final_m"]))
     assert entry["metrics"]["tracking.final_m"] == pytest.approx(goal, rel=1e-12)
     assert goal > 0.5
     # relaxed explicitly: a limit of its own replaces the default
@@ -82,7 +82,7 @@ def test_a_whole_run_completes(call_slung, write_mission, tmp_path: Path) -> Non
     assert code == 0, entry["criteria"]
     assert entry["metrics"]["reference.completed"] is True
     run = slung.read_log(log)
-    goal = np.linalg.norm(run.load_position[-1] - np.array(PATH["reference"]["final_m"]))
+    goal = np.linalg.norm(run.load_position_m[-1] - np.array(PATH["reference"]["final_m"]))
     assert entry["metrics"]["tracking.final_m"] == pytest.approx(goal, rel=1e-12)
 
 
@@ -99,7 +99,7 @@ def test_waypoints_cut_short_have_no_arrival_and_no_overshoot(call_slung, write_
     assert m["tracking.waypoint_2_arrival_s"] is None
     assert m["tracking.waypoint_2_overshoot_m"] is None  # never 0
     run = slung.read_log(log)
-    goal = np.linalg.norm(run.load_position[-1] - np.array([4.0, 0.0, 2.5]))
+    goal = np.linalg.norm(run.load_position_m[-1] - np.array([4.0, 0.0, 2.5]))
     assert m["tracking.final_m"] == pytest.approx(goal, rel=1e-12)
     # flown to the end: arrivals, the hover, completed
     log, err = _fly(call_slung, write_mission, tmp_path, data, "wp-whole")

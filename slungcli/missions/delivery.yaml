@@ -72,7 +72,7 @@ environment:
     # MIL-F-8785C moderate (W20 = 30 kt, low-altitude forms at the vehicle's height h): over
     # the 20 m rooftops sigma_u = sigma_v = 2.8 m/s, sigma_w = 1.5 m/s, L_u = L_v = 116 m;
     # near the pad and the drop point (h = 2-4 m) sigma_u = 3.0 m/s and L_u = 23-30 m. With the
-    # mean wind, the air reaches 10.2-15.6 m/s over the flight (seeds 0-19)
+    # mean wind, the air reaches 8.1-14.6 m/s over the flight (seeds 0-19)
     turbulence: {model: dryden, intensity: moderate}
 sensors:
   # GNSS-RTK and an IMU/EKF, with a tether-angle sensor: centimetre position, a few cm/s of
@@ -91,21 +91,21 @@ sim:
   seed: 1
 criteria:
   # each limit holds for seeds 0-19 (`vary: {sim.seed: {values: [0, ..., 19]}}`; the worst of
-  # those runs in brackets, as this model gives them; the gustiest is seed 19, air to 15.6 m/s;
-  # the shipped seed 1 reaches 12.4 m/s)
-  swing.peak_deg: {max: 45}          # the parcel's wind-blown swing (26.1 deg)
-  swing.residual_deg: {max: 30}      # still swinging in the gusts over the drop point (17.4 deg)
+  # those runs in brackets, as this model gives them; the gustiest is seed 19, air to 14.6 m/s;
+  # the shipped seed 1 reaches 9.7 m/s)
+  swing.peak_deg: {max: 45}          # the parcel's wind-blown swing (25.3 deg)
+  swing.residual_deg: {max: 30}      # still swinging in the gusts over the drop point (21.6 deg)
   # the turbulence keeps the swing going, so its envelope's slope over the hold is noise
-  # (-0.26 .. +0.12 1/s); the default (> 0 fails) would fail a third of the seeds. The loop's own
+  # (-0.30 .. +0.21 1/s); the default (> 0 fails) would fail a third of the seeds. The loop's own
   # stability is still gated by the default stability.max_real_part_1ps limit
   swing.growth_rate_1ps: {max: 0.5}
-  tracking.path_rms_m: {max: 2.0}    # no integrator against the drag: decimetres (0.95 m)
+  tracking.path_rms_m: {max: 2.0}    # no integrator against the drag: decimetres (1.01 m)
   tracking.final_m: {max: 1.5}       # the parcel is lowered within 1.5 m of the spot (1.04 m)
-  tension.min_n: {min: 4.9}          # the tether stays taut with half the static 9.81 N (8.1 N)
-  tension.max_n: {max: 14.7}         # at most 1.5 times the static tension (12.4 N)
+  tension.min_n: {min: 4.9}          # the tether stays taut with half the static 9.81 N (7.7 N)
+  tension.max_n: {max: 14.7}         # at most 1.5 times the static tension (12.2 N)
   cable.slack_count: {max: 0}        # never slack (0)
-  attitude.max_tilt_deg: {max: 40}   # (20.7 deg)
-  thrust.max_to_hover: {max: 1.6}    # a fifth of the 1.98 thrust-to-weight kept in reserve (1.35)
+  attitude.max_tilt_deg: {max: 40}   # (23.5 deg)
+  thrust.max_to_hover: {max: 1.6}    # a fifth of the 1.98 thrust-to-weight kept in reserve (1.33)
   motors.saturation_time_s: {max: 0.5}   # the rotors keep authority (never cut)
-  motors.max_speed_fraction: {max: 0.95}  # (0.83 of 628 rad/s)
-  sensors.max_estimate_error_m: {max: 0.2}  # noise plus 10 ms of delay at 5 m/s (0.096 m)
+  motors.max_speed_fraction: {max: 0.95}  # (0.82 of 628 rad/s)
+  sensors.max_estimate_error_m: {max: 0.2}  # noise plus 10 ms of delay at 5 m/s (0.098 m)

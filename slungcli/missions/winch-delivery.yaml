@@ -45,7 +45,7 @@ vehicle:
     # a 13-inch rotor spins up more slowly than RotorPy's 0.5 kg hummingbird (5 ms): about 30 ms
     time_constant_s: 0.03
   drag:
-    # RotorPy's body drag form (REALISM.md): c = 1/2 rho C_d A with a frontal area of about
+    # RotorPy's body drag form (docs/models.md): c = 1/2 rho C_d A with a frontal area of about
     # 0.055 m^2 (body, battery, legs, arms) and C_d 1.2: 0.040; seen from above about twice that
     quad_coefficients: [0.04, 0.04, 0.08]
     # a box: C_d 1.05 (a cube face-on, Hoerner); A = 0.032 m^2, the mean of the box's three face
@@ -92,8 +92,8 @@ environment:
     turbulence: {model: dryden, intensity: moderate}
 sensors:
   # GNSS-RTK and an IMU/EKF, with a tether-angle sensor: centimetre position, a few cm/s of
-  # velocity, half a degree of cable angle, 0.1 deg of attitude; 10 ms of latency (REALISM.md:
-  # 5-10 ms for motion capture, the same order for a fused RTK solution)
+  # velocity, half a degree of cable angle, 0.1 deg of attitude; 10 ms of latency (5-10 ms
+  # for motion capture, the same order for a fused RTK solution)
   position_noise_m: 0.01
   velocity_noise_mps: 0.03
   cable_direction_noise_rad: 0.01
