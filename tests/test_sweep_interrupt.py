@@ -43,5 +43,5 @@ def test_ctrl_c_of_a_parallel_sweep_prints_one_line(tmp_path: Path) -> None:
     assert proc.returncode == 130, err
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
-    assert lines[0].startswith("slung: interrupted; the finished runs are in")
+    assert lines[0].startswith("slung: interrupted; ") and "--resume runs the rest" in lines[0]
     assert "leaked semaphore" not in err and "Traceback" not in err

@@ -188,7 +188,7 @@ def analyze_record(record: RunRecord, params: AnalysisParams | None = None) -> R
         out["tracking.max_m"] = float(np.max(e))
         out["tracking.final_m"] = final_error_m(record, p.final_point_m, e)
         completed, why = reference_completed(record, p)
-        out["reference.completed"] = completed
+        out["reference.completed"] = None if completed is None else bool(completed)
         if why:
             reasons["reference.completed"] = why
     out["tracking.settling_time_s"] = settling_time_s(t, e, p.tracking_tolerance_m)
