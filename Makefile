@@ -22,7 +22,8 @@ demo: install
 	$(BIN)/slung analyze $(OUT)/scenario2.mcap --plots $(OUT)/scenario2-plots --json $(OUT)/scenario2.json
 
 test: install
-	$(BIN)/python -m pytest -q
+	# two workers (pytest-xdist): the suite is CPU-bound and the machines have two cores
+	$(BIN)/python -m pytest -q -n 2
 	# the pure-Python fallbacks (kernel, log writer and reader) on the fast subset marked for it
 	SLUNG_PURE_PYTHON=1 $(BIN)/python -m pytest -q -m fallback
 

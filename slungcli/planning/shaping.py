@@ -137,6 +137,10 @@ def _ei_unit(zeta: float, v: float) -> tuple[tuple[float, float, float], float, 
         for z in np.linspace(0.0, zeta, steps + 1)[1:]:
             x = least_squares(equations, x, args=(float(z),), method="lm", xtol=1e-15,
                               ftol=1e-15, gtol=1e-15, max_nfev=2000).x
+            # a step that loses the solution (past the damping where none exists) ends the
+            # continuation: the steps after it could only wander (seconds each)
+            if not (np.all(np.isfinite(x)) and np.abs(equations(x, float(z))).max() < 1e-9):
+                break
         ok = (np.all(np.isfinite(x)) and np.abs(equations(x, zeta)).max() < 1e-12
               and np.all(x[0:3] > 0) and 0 < x[3] < x[4] and x[5] < 1.0 < x[6])
     if not ok:
