@@ -150,7 +150,8 @@ def rejudge(spec: SweepSpec, task: Task, row: dict[str, Any], where: str) -> dic
     """A row read back for --resume, judged again from its own metrics, status and the sweep's
     criteria: its `passed` and `failed_criteria` cells are not trusted (an edited table must
     not turn a FAIL into a PASS). ValueError naming `where` and the column for a metric that is
-    not a number (a boolean metric: not true or false). A row of a run that raised (status error) stays failed."""
+    not a number (a boolean metric: not true or false). A row of a run that raised (status
+    error) stays failed."""
     from slungcli.analysis.metrics import BOOLEAN_METRICS
     from slungcli.analysis.verdict import evaluate
 
