@@ -26,6 +26,8 @@ nav:
   - Commands: commands.md
   - Mission files: missions.md
   - Models: models.md
+  - Errata of the paper: errata.md
+  - Sources for the real flight: realism.md
   - Metrics: metrics.md
   - Input shaping: shaping.md
   - Delivery: delivery.md

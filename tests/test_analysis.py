@@ -608,7 +608,7 @@ def test_extreme_metrics_use_the_per_step_extremes():
 @pytest.mark.parametrize("stride", [1, 10, 50])
 def test_extremes_make_the_peak_independent_of_the_log_rate(stride):
     """A 1 kHz tension with a 2 ms spike, logged every `stride` steps with the max since the
-    previous sample (PLAN A.2): tension.max_n is the 1 kHz max at any log rate."""
+    previous sample (issue 8 A.2): tension.max_n is the 1 kHz max at any log rate."""
     t_full = np.arange(20_001) / 1000.0
     tension = 1.4 + 0.1 * np.sin(3.0 * t_full)
     tension[12_345:12_347] += 5.0  # a 2 ms spike between log samples

@@ -536,7 +536,7 @@ def test_json_file_has_the_stable_names_verdict_and_run(call_slung, logs: Logs,
     last_above = int(np.flatnonzero(angle >= 2.0)[-1])  # default threshold 2 deg
     assert t[last_above] <= m["swing.settling_time_s"] <= t[last_above + 1]
     assert 0.0 < m["swing.damping_ratio"] < 1.0
-    # extremes over every step (PLAN A.2; the samples' own in a log without them)
+    # extremes over every step (issue 8 A.2; the samples' own in a log without them)
     assert m["tension.min_n"] == pytest.approx(float(record.extreme("tension_min_n").min()),
                                                abs=1e-9)
     assert m["tension.min_n"] <= float(record.tension_n.min()) + 1e-9
@@ -938,7 +938,7 @@ def test_an_unstable_closed_loop_fails_analyze_through_the_real_commands(run_slu
     failed = {c["name"]: c["message"] for c in run["criteria"] if not c["passed"]}
     assert "swing.growth_rate_1ps" in failed
     assert "the swing grows fails" in failed["swing.growth_rate_1ps"]
-    if m["stability.max_real_part_1ps"] is not None:  # sim stores check's result (PLAN A.1)
+    if m["stability.max_real_part_1ps"] is not None:  # sim stores check's result (issue 8 A.1)
         assert m["stability.max_real_part_1ps"] == pytest.approx(max_re, rel=1e-9)
         assert "unstable at hover fails" in failed["stability.max_real_part_1ps"]
     assert "run.status" not in failed
@@ -977,7 +977,7 @@ def test_a_stable_run_passes_the_default_limits(call_slung, logs: Logs) -> None:
 
 
 @pytest.mark.skipif(LOG_FORMAT == "1",
-                    reason="needs the per-step extremes in the log (PLAN A.2, log format 2: the "
+                    reason="needs the per-step extremes in the log (issue 8 A.2, log format 2: the "
                     "kernel and writer branches)")
 def test_scenario2_peaks_equal_the_full_rate_values_at_any_log_rate(call_slung,
                                                                     tmp_path: Path) -> None:

@@ -4,7 +4,7 @@ period), integrated exactly between the updates.
 Expected values come from an analytic solution (a vehicle spinning up under a constant torque
 while its load rises at constant acceleration), from convergence (halving the reference's
 substep), from the order of RK4's truncation error (x16 per doubling of dt), from scipy's own
-adaptive solve_ivp, and from the definition of the per-step extremes (PLAN A.2) applied to a
+adaptive solve_ivp, and from the definition of the per-step extremes (issue 8 A.2) applied to a
 full-rate log; never from this code's earlier output.
 """
 
@@ -165,7 +165,7 @@ def test_a_diverging_run_stops_at_the_same_step_as_rk4() -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# Per-step extremes (PLAN A.2)
+# Per-step extremes (issue 8 A.2)
 
 
 def test_extremes_are_those_of_the_full_rate_samples() -> None:

@@ -11,7 +11,7 @@
 - determinism (same seed, same bytes; re-run from a log; any chunking), C against the Python
   reference with every feature on, and a crash into the ground.
 
-The expected numbers come from the formulas (REALISM.md), numpy's documented random streams and
+The expected numbers come from the formulas (realism.md), numpy's documented random streams and
 hand-written integrations here, never from the simulator's output.
 """
 

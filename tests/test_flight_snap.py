@@ -4,7 +4,7 @@ The bodies are thrown apart on a slack cable at t = 0 (the quadrotor 0.8 l from 
 climbing away from it), so nothing but the contact depends on where the steps fall: the
 controller runs at 250 Hz (every 8, 4 or 2 steps of 0.5, 1 or 2 ms), and between the contact
 and the step's end the flow is the same whatever dt. The expected values come from the jump map's
-formulas (REALISM.md, RotorTM) and from free flight, never from the simulator's output.
+formulas (realism.md, RotorTM) and from free flight, never from the simulator's output.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ one line naming the file and the key (in-process and through the real `slung` co
 cross-key checks, the warnings, and `Mission.with_values` reaching into the new sections.
 
 The expected values come from the issue's text (its example mission and the defaults it states)
-and from the formulas of REALISM.md, written out here, not from the code.
+and from the formulas of realism.md, written out here, not from the code.
 """
 
 from __future__ import annotations

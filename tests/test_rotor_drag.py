@@ -7,7 +7,7 @@ rotor the local airspeed v_i = R^T (v - w) + Omega x r_i, the rotor drag H_i = -
 k_z) v_i at the hub, the moment sum r_i x (T_i + H_i), the parasitic drag -|v_a| diag(c_D) v_a.
 slung's free-flying quadrotor (a slack cable: the load does not touch it) is compared with it,
 instantaneously and open loop over 3 s of rotor commands. Vehicle: RotorPy's hummingbird
-(REALISM.md).
+(realism.md).
 """
 
 from __future__ import annotations

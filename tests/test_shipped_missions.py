@@ -4,7 +4,7 @@ Each passes its own criteria through the real commands (`slung sim`, `slung anal
 `slung check` finds it stable, the same seed flies the same bytes and another seed other bytes
 (all three have sensor noise, delivery turbulence too), and slack-snap really goes slack and
 snaps taut, with the energy lost at the snap equal to the impulse's J^2 / (2 mu), the inelastic
-collision's (REALISM.md: J = mu (n . dv), E = mu (n . dv)^2 / 2, mu = m_q m_l / (m_q + m_l)).
+collision's (realism.md: J = mu (n . dv), E = mu (n . dv)^2 / 2, mu = m_q m_l / (m_q + m_l)).
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ mean wind (the in-loop statistics along and across the wind: tests/test_flight_p
 Dryden's forms are a frozen field swept past the vehicle at the airspeed V (Taylor's
 hypothesis); they need sigma_u / V well below 1. At rest the airspeed is the mean wind's, so a
 mission with turbulence and a mean wind below sigma_u gets a warning that names both numbers.
-sigma_u is computed here from MIL-F-8785C's low-altitude formula (REALISM.md), not from slung.
+sigma_u is computed here from MIL-F-8785C's low-altitude formula (realism.md), not from slung.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Wind (issue 10): MIL-F-8785C low-altitude Dryden turbulence and 1-cosine gusts.
 
-Expected numbers come from the standard's formulas (REALISM.md, Wind), evaluated here in feet
-as the standard writes them, and from the Dryden spectra |H(j omega)|^2 of REALISM.md; never from
+Expected numbers come from the standard's formulas (realism.md, Wind), evaluated here in feet
+as the standard writes them, and from the Dryden spectra |H(j omega)|^2 of realism.md; never from
 the module's own output.
 """
 
@@ -136,7 +136,7 @@ def test_given_sigma_and_length_apply_to_all_three():
 def _psd_per_hz(f_hz: np.ndarray, second_order: bool, sigma: float, length_m: float,
                 v_mps: float) -> np.ndarray:
     """One-sided PSD per Hz of the Dryden filters driven by unit white noise:
-    |H(j omega)|^2 (REALISM.md, per rad/s over 0..inf, integral sigma^2) times 2 pi."""
+    |H(j omega)|^2 (realism.md, per rad/s over 0..inf, integral sigma^2) times 2 pi."""
     tau = length_m / v_mps
     x = tau * 2.0 * math.pi * f_hz
     if second_order:  # H_v, H_w: sigma sqrt(L/(pi V)) (1 + sqrt(3) tau s)/(1 + tau s)^2

@@ -57,7 +57,7 @@ def _clean(value: Any) -> float | int | bool | None:
     return value if math.isfinite(value) else None
 
 
-# The hover stability result `slung sim` stores in the `slung.run` metadata (PLAN A.1).
+# The hover stability result `slung sim` stores in the `slung.run` metadata (issue 8 A.1).
 STABILITY_METADATA = {
     "stability.max_real_part_1ps": "stability_max_real_part_1ps",
     "stability.swing_frequency_radps": "stability_swing_frequency_radps",
@@ -154,7 +154,7 @@ def analyze_record(record: RunRecord, params: AnalysisParams | None = None) -> R
                              f"{p.swing_noise_floor:g} (2 needed)")
 
     if n:
-        # the extremes over every integration step, not only the logged samples (PLAN A.2)
+        # the extremes over every integration step, not only the logged samples (issue 8 A.2)
         tension = record.tension_n
         out["tension.min_n"] = float(np.min(record.extreme("tension_min_n")))
         out["tension.max_n"] = float(np.max(record.extreme("tension_max_n")))

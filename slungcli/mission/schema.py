@@ -187,7 +187,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                "command, s", default=0.1, rule="positive",
                                range=Range(1e-3, 10.0, "s")),
     },
-    # RotorPy's rotor and motor model (REALISM.md "Rotors and motors"); the ranges span a
+    # RotorPy's rotor and motor model (realism.md "Rotors and motors"); the ranges span a
     # Crazyflie (k 2.3e-8, tau 0.072 s, w_max 2500 rad/s) to a heavy-lift octocopter's rotor
     "vehicle.rotors": {
         "layout": Key("string", "rotor layout: x (rotors at 45, 135, 225, 315 deg from body x) "
@@ -385,7 +385,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                               "instead of intensity)", rule="positive",
                               range=Range(1.0, 1e4, "m")),
     },
-    # standard deviations of white noise drawn at each controller update (REALISM.md
+    # standard deviations of white noise drawn at each controller update (realism.md
     # "Sensors": motion capture ~1 mm and 5-10 ms)
     "sensors": {
         "position_noise_m": Key("number", "load position noise, m", default=0.0,

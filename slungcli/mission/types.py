@@ -38,7 +38,7 @@ class MissionError(ValueError):
 
 @dataclass(frozen=True)
 class Rotors:
-    """vehicle.rotors: four rotors (RotorPy's model, REALISM.md "Rotors and motors"): thrust
+    """vehicle.rotors: four rotors (RotorPy's model, realism.md "Rotors and motors"): thrust
     k w^2 and yaw reaction k_m w^2 per rotor, w' = (w_cmd - w) / tau_m, w_cmd clipped to
     [min_speed_radps, max_speed_radps]; the rotor drag -w_i diag(k_d, k_d, k_z) v_i at each hub
     (v_i its air-relative velocity, body axes). All keys but the drag's are required when the
@@ -104,21 +104,21 @@ class Vehicle:
 @dataclass(frozen=True)
 class Cable:
     # "hybrid": goes slack when the taut model's tension would be <= 0, snaps taut at full
-    # length (RotorTM's jump map, REALISM.md); "taut": the paper's rigid link, tension may go < 0
+    # length (RotorTM's jump map, realism.md); "taut": the paper's rigid link, tension may go < 0
     model: str = "hybrid"
 
 
 @dataclass(frozen=True)
 class Gust:
     """A 1-cosine discrete gust: (peak/2)(1 - cos(2 pi (t - start)/duration)) for start <= t <=
-    start + duration (REALISM.md "Wind")."""
+    start + duration (realism.md "Wind")."""
 
     start_s: float
     duration_s: float
     peak_mps: Vec3
 
 
-# W20, the wind speed at 20 ft of each MIL-F-8785C intensity, kt (REALISM.md "Wind")
+# W20, the wind speed at 20 ft of each MIL-F-8785C intensity, kt (realism.md "Wind")
 TURBULENCE_W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
 KNOT_MPS = 1852.0 / 3600.0  # the international knot
 

@@ -1,5 +1,5 @@
 /*
- * Dryden turbulence (MIL-F-8785C low altitude, REALISM.md "Wind"): the C twin of
+ * Dryden turbulence (MIL-F-8785C low altitude, realism.md "Wind"): the C twin of
  * slungcli/sim/wind.py (dryden_scales, turbulence_step, turbulence_series). wind.py's module
  * docstring derives the discretisation (exact in distribution, unit-variance states) and the
  * airspeed floor. Every expression is in the order of the Python reference: compiled with

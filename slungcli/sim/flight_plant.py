@@ -1,14 +1,14 @@
 """The plant of a real flight (issue 10): rotors, drag, the wind, and a cable that goes slack.
 
 On the extended state of sim/flight.py (29 numbers). The rotor speeds are states with the first-
-order motor lag w' = (w_cmd - w) / tau_m (REALISM.md, RotorPy), and the plant gets the thrust and
+order motor lag w' = (w_cmd - w) / tau_m (realism.md, RotorPy), and the plant gets the thrust and
 torque of the actual speeds (sim/rotors.py). Drag: on the load 1/2 rho C_d A |v_l - w| (v_l - w)
 against the air velocity, on the quadrotor -|v_a| diag(c) v_a per body axis (v_a = v_q - w, in body
 axes: RotorPy's parasitic drag), and on each rotor -w_i diag(k_d, k_d, k_z) v_i at its hub
 (RotorPy's rotor drag and induced inflow, `rotor_drag`). The air velocity is held over each step,
 as the control is.
 
-The cable (RotorTM's hybrid model, REALISM.md): taut, the load-centric model of the paper with
+The cable (RotorTM's hybrid model, realism.md): taut, the load-centric model of the paper with
 the forces above (model.taut_derivative); slack, the quadrotor and the load fly freely, their
 positions and velocities the states (the cable slots r, w then hold the direction and rate of
 the line between them, for the controller and the log). It leaves taut when its tension would be
@@ -106,7 +106,7 @@ def quad_drag(x: np.ndarray, vqx: float, vqy: float, vqz: float, wind: np.ndarra
 
 def rotor_drag(x: np.ndarray, vqx: float, vqy: float, vqz: float, wind: np.ndarray,
                fp: np.ndarray) -> tuple[float, float, float, float, float, float] | None:
-    """The rotors' drag (RotorPy's H-force and induced inflow, REALISM.md "Rotors and motors"):
+    """The rotors' drag (RotorPy's H-force and induced inflow, realism.md "Rotors and motors"):
     rotor i at r_i (body, in the rotor plane) with the local air velocity v_i = v_a + Omega x r_i
     (body axes, v_a = V_q - w) feels H_i = -w_i diag(k_d, k_d, k_z) v_i at its hub. Returns the
     sum of the H_i in the inertial frame and their moment sum r_i x H_i in body axes; None
@@ -249,7 +249,7 @@ def line_of_slack(x: np.ndarray) -> float:
 
 
 def snap_taut(x: np.ndarray, p: np.ndarray) -> tuple[float, float]:
-    """The cable snaps taut (RotorTM's jump map, REALISM.md): along n = (p_q - p_l)/d both bodies
+    """The cable snaps taut (RotorTM's jump map, realism.md): along n = (p_q - p_l)/d both bodies
     take the common velocity v_bar = (m_l P v_l + m_q P v_q)/m, P = n n^T; across it they keep
     theirs. Linear momentum is conserved. Then the state is made taut again: r = -n, p_l kept,
     w = r x (v_l - v_q)/l (the relative velocity is now across the cable), so the quadrotor is

@@ -1,6 +1,6 @@
 """Paper Sec. II: the quadrotor with a cable-suspended load, as corrected by ERRATA.
 
-State x (19 numbers, DESIGN.md): load position p_l (0:3), load velocity v_l (3:6), cable
+State x (19 numbers, docs/layout.md): load position p_l (0:3), load velocity v_l (3:6), cable
 direction r (6:9, unit, quadrotor -> load), cable angular velocity w (9:12, perpendicular to r),
 attitude quaternion q (12:16, scalar first, body -> inertial), body rates Omega (16:19).
 

@@ -102,7 +102,7 @@ MAX_EVENTS = 4096
 C_WAYPOINT, C_SLACK, C_INVERTED, C_LOGGED, C_EVENTS, C_STATUS, C_STEP, C_ABOVE = range(8)
 # tolerances vector: arrival distance (m), arrival speed (m/s), stop when the load is above (0/1)
 T_ARRIVAL, T_SPEED, T_STOP_ABOVE = range(3)
-# log_extremes columns (PLAN A.2; record.EXTREME_FIELDS has the same order)
+# log_extremes columns (issue 8 A.2; record.EXTREME_FIELDS has the same order)
 (X_TENSION_MIN, X_TENSION_MAX, X_THRUST_MIN, X_THRUST_MAX, X_TORQUE_MAX, X_TILT_MAX, X_SWING_MAX,
  X_LOAD_SPEED_MAX, X_QUAD_SPEED_MAX) = range(9)
 N_EXTREMES = 9

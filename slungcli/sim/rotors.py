@@ -1,4 +1,4 @@
-"""Four rotors with speed limits and a first-order motor (issue 10; REALISM.md "Rotors and motors").
+"""Four rotors with speed limits and a first-order motor (issue 10; realism.md "Rotors and motors").
 
 Geometry and signs (body frame: x forward, y left, z up along the thrust; F = T R(q) e3):
 
@@ -214,7 +214,7 @@ def rotor_wrench(speed: np.ndarray, fp: np.ndarray) -> tuple[float, float, float
 
 def motor_speed_derivative(speed: np.ndarray, speed_cmd: np.ndarray, fp: np.ndarray,
                            out: np.ndarray) -> None:
-    """w' = (w_cmd - w) / tau_m for the four rotors (first-order motor, REALISM.md); writes out."""
+    """w' = (w_cmd - w) / tau_m for the four rotors (first-order motor, realism.md); writes out."""
     tau_s = fp[FP_TAU_S]
     out[0] = (speed_cmd[0] - speed[0]) / tau_s
     out[1] = (speed_cmd[1] - speed[1]) / tau_s

@@ -2,7 +2,7 @@
 
 The winch: l(t) = x[29] and l'(t) = x[30] are states; l'' = (c - l') / tau clipped to the winch's
 acceleration limit, c = x[31] the speed command held between controller updates (clipped to the
-rate limit there). The taut cable keeps |p_l - p_q| = l(t) (REALISM.md "A cable of varying
+rate limit there). The taut cable keeps |p_l - p_q| = l(t) (realism.md "A cable of varying
 length"): with p_q = p_l - l r,
 
     a_q = a_l - l'' r - 2 l' (w x r) - l (w' x r) - l w x (w x r),

@@ -3,7 +3,7 @@
 - `gust_wind`: the mean wind plus the discrete gusts, a function of time only, vectorised
   (numpy); the loop takes it per step as an input drawn before the run.
 - `dryden_scales`, `turbulence_step`: the Dryden turbulence of MIL-F-8785C, low altitude
-  (REALISM.md, Wind), advanced one step at a time inside the loop; written scalar, in the form of
+  (realism.md, Wind), advanced one step at a time inside the loop; written scalar, in the form of
   their C twin (sim/_cwind.h), which gives the same numbers bit for bit.
 
 Turbulence components: the standard's u (longitudinal), v (lateral), w (vertical, along z up).
@@ -76,7 +76,7 @@ if TYPE_CHECKING:
 
 FT_M = 0.3048  # international foot, exact
 KT_MPS = 1852.0 / 3600.0  # knot, exact
-# MIL-F-8785C low altitude (REALISM.md, Wind): the wind speed at 20 ft of each intensity
+# MIL-F-8785C low altitude (realism.md, Wind): the wind speed at 20 ft of each intensity
 W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
 # The low-altitude forms' range, 10 ft .. 1000 ft (the standard's low-altitude figures start at
 # 10 ft; above 1000 ft it blends into the medium/high-altitude model, which slung does not have).
@@ -101,7 +101,7 @@ def dryden_scales(h_m: float, fp: np.ndarray | Sequence[float]
                   ) -> tuple[float, float, float, float, float, float]:
     """(L_u, L_v, L_w, sigma_u, sigma_v, sigma_w) in m and m/s at height h_m above ground.
 
-    FP_TURB_W20 > 0: MIL-F-8785C low altitude (REALISM.md, Wind; h in ft in the standard),
+    FP_TURB_W20 > 0: MIL-F-8785C low altitude (realism.md, Wind; h in ft in the standard),
     h clamped to 10 .. 1000 ft: L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2,
     sigma_w = 0.1 W20, sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4.
     FP_TURB_W20 == 0: sigma = FP_TURB_SIGMA and L = FP_TURB_LENGTH for all three.
@@ -209,7 +209,7 @@ def gust_wind_sorted(time_s: np.ndarray, wind: Wind) -> np.ndarray:
 
 
 def gust_wind(time_s: np.ndarray, wind: Wind) -> np.ndarray:
-    """Mean wind plus the 1-cosine gusts at the times given, (n, 3) m/s (REALISM.md, Wind):
+    """Mean wind plus the 1-cosine gusts at the times given, (n, 3) m/s (realism.md, Wind):
     w(t) = (peak / 2)(1 - cos(2 pi (t - t0) / d)) for t0 <= t <= t0 + d, else 0; gusts add.
 
     `wind` is a mission Wind (mean_mps, gusts of start_s, duration_s, peak_mps): any object with
