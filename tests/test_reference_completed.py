@@ -122,3 +122,26 @@ def test_the_final_point_and_its_tolerance_come_from_the_mission() -> None:
                              "criteria": {"tracking.final_m": {"max": 1.5}}})
     assert p.final_tolerance_m == 1.5
     assert params_from_mission({}).final_point_m is None
+
+
+def test_a_delivery_completes_when_it_climbs_away_from_the_load_it_put_down() -> None:
+    """The load of a delivery rests on the ground, 8 m below the final point: the reference is
+    complete once the quadrotor holds after its climb (where the load lies is judged by
+    delivery.placement_error_m), and not before."""
+    import dataclasses
+
+    from slungcli.analysis.params import params_from_mission
+    from slungcli.analysis.tracking import reference_completed
+    from slungcli.mission import load_mission_file
+    from slungcli.sim.closed_loop import run_loop
+
+    mission = load_mission_file(Path(__file__).resolve().parents[1] / "slungcli" / "missions"
+                                / "winch-delivery.yaml")
+    record = run_loop(mission).record
+    params = params_from_mission(record.mission_json)
+    assert "released" in record.phase_names
+    assert reference_completed(record, params) == (True, "")
+    n = int(np.flatnonzero(record.phase_index == record.phase_names.index("lowering"))[0])
+    cut = dataclasses.replace(record, **{name: getattr(record, name)[:n] for name in (
+        "time_s", "phase_index", "load_position_m", "reference_position_m")})
+    assert reference_completed(cut, params)[0] is False

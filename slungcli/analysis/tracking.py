@@ -177,7 +177,8 @@ def reference_completed(record: RunRecord, params: AnalysisParams
     """(True when the reference reached its end, the final phase (the hover after a path or
     the last waypoint), and the load came within the final-point tolerance of the final point
     in it: the mission's tracking.final_m max when it sets one, else the arrival tolerance;
-    the reason when False). None: no samples."""
+    for a delivery, reaching the hold after the climb; the reason when False). None: no
+    samples."""
     n = record.n_samples
     if n == 0:
         return None, ""
@@ -188,6 +189,10 @@ def reference_completed(record: RunRecord, params: AnalysisParams
         name = record.phase_names[int(idx[-1])] if 0 <= idx[-1] <= last else "?"
         return False, (f"the run ends at t = {float(record.time_s[-1]):.4g} s in phase "
                        f"'{name}', before its reference reached its end")
+    if "released" in record.phase_names:
+        # a delivery: its end is the hold after the climb, and the load was put down below the
+        # final point, not brought to it (delivery.placement_error_m judges where it lies)
+        return True, ""
     point = (np.asarray(params.final_point_m) if params.final_point_m is not None
              else np.asarray(record.reference_position_m[-1]))
     dist = np.linalg.norm(record.load_position_m[final] - point, axis=1)
