@@ -101,15 +101,26 @@ def test_tables_identical_under_other_start_methods(sweep_file, tmp_path: Path, 
 def test_table_identical_on_dask_local_cluster(sweep_file, tmp_path: Path) -> None:
     pytest.importorskip("dask.distributed")
     spec = load_sweep_file(sweep_file())
-    local = session.run_sweep(spec, tmp_path / "a.csv", jobs=1)
+    logs = {name: tmp_path / name for name in ("j1", "j2", "dask")}
+    for folder in logs.values():
+        folder.mkdir()
+    local = session.run_sweep(spec, tmp_path / "a.csv", jobs=1, logs_dir=logs["j1"])
+    session.run_sweep(spec, tmp_path / "c.csv", jobs=2, logs_dir=logs["j2"])
     start = time.perf_counter()
     try:
-        session.run_sweep(spec, tmp_path / "b.csv", jobs=2, dask="local")
+        session.run_sweep(spec, tmp_path / "b.csv", jobs=2, dask="local",
+                          logs_dir=logs["dask"])
     except OSError as exc:  # a machine that cannot open local ports
         pytest.skip(f"LocalCluster did not start: {exc}")
     assert time.perf_counter() - start < 60
     assert _rows(tmp_path / "a.csv") == _rows(tmp_path / "b.csv")
     assert local.complete
+    # every run's log, byte for byte the same with one process, two, or Dask's workers
+    names = sorted(p.name for p in logs["j1"].iterdir())
+    assert names and all(sorted(p.name for p in f.iterdir()) == names for f in logs.values())
+    for name in names:
+        data = (logs["j1"] / name).read_bytes()
+        assert data == (logs["j2"] / name).read_bytes() == (logs["dask"] / name).read_bytes()
 
 
 def test_completion_order_does_not_matter(sweep_file, tmp_path: Path, monkeypatch) -> None:
